@@ -1,0 +1,143 @@
+"""Windowed Forward evaluation of many position CHMMs at once (CHMM paper, eqs. 10-11).
+
+The live stream is compared with the encoded primitive movements on short windows (two
+resampled points by default). At 1 kHz that must cost microseconds, so the position marginals of
+every primitive of every stored task are stacked into one bank and evaluated together:
+
+- each new resampled point costs one batched Mahalanobis evaluation over all states of all
+  models (the emission of the previous window points is kept in a ring buffer);
+- the Forward recursion over the window runs for all models in one array expression, in log
+  space with the maximum factored out (numerically safe for any window length);
+- eq. (10)'s average over the Q windows collected until a threshold distance is travelled is a
+  running sum per model, reset when a new partial segment starts.
+
+hmmlearn's ``score`` computes the same number per model and window (tests check it to 1e-9) but
+through Python-level set-up per call; the benchmark measures the ratio.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from ._chmm import GaussianCHMM
+
+__all__ = ["ModelBank", "WindowedForward"]
+
+
+class ModelBank:
+    """Position CHMMs of equal state count stacked for batched evaluation (read-only).
+
+    Parameters
+    ----------
+    models : sequence of GaussianCHMM
+        All with the same number of states and dimensions (position marginals, D = 3).
+    """
+
+    def __init__(self, models: Sequence[GaussianCHMM]) -> None:
+        if not models:
+            raise InvalidInputError("models: need at least one CHMM")
+        n, d = models[0].n_states, models[0].n_dims
+        for i, m in enumerate(models):
+            if m.n_states != n or m.n_dims != d:
+                raise InvalidInputError(
+                    f"models[{i}]: expected {n} states and {d} dims like models[0], "
+                    f"got {m.n_states} and {m.n_dims}")
+        self.n_models, self.n_states, self.n_dims = len(models), n, d
+        self.means = np.concatenate([m.means for m in models])  # (K N, D)
+        self.W = np.concatenate([m.precision_factor for m in models])  # (K N, D, D)
+        self.logc = np.concatenate([m.log_norm for m in models])  # (K N,)
+        self.A = np.stack([m.transmat for m in models])  # (K, N, N)
+        self.log_start = np.stack([m.log_occupancy for m in models])  # (K, N)
+        self.log_start_pi = np.stack([m.log_startprob for m in models])
+        for a in (self.means, self.W, self.logc, self.A, self.log_start, self.log_start_pi):
+            a.setflags(write=False)
+
+    def log_emission(self, x: np.ndarray) -> np.ndarray:
+        """log b_i(x) of one point for every state of every model, shape (K, N)."""
+        diff = x[None, :] - self.means  # (K N, D)
+        z = np.matmul(self.W, diff[:, :, None])[:, :, 0]
+        return (self.logc - 0.5 * np.einsum("sd,sd->s", z, z)).reshape(self.n_models, self.n_states)
+
+    def forward(self, logb: np.ndarray, *, start: str = "occupancy") -> np.ndarray:
+        """log P(window | lambda_k) for every model from emissions ``logb`` (T, K, N) -> (K,)."""
+        log_a = (self.log_start if start == "occupancy" else self.log_start_pi) + logb[0]
+        for t in range(1, logb.shape[0]):
+            m = log_a.max(axis=1, keepdims=True)
+            p = np.matmul(np.exp(log_a - m)[:, None, :], self.A)[:, 0, :]
+            with np.errstate(divide="ignore"):
+                log_a = m + np.log(p) + logb[t]
+        m = log_a.max(axis=1)
+        return m + np.log(np.exp(log_a - m[:, None]).sum(axis=1))
+
+    def score_windows(self, points: np.ndarray, window: int = 2) -> np.ndarray:
+        """log-likelihood of every sliding window of ``points`` (n, D) under every model.
+
+        Returns
+        -------
+        ndarray, shape (n - window + 1, K)
+        """
+        p = np.asarray(points, dtype=float)
+        if p.ndim != 2 or p.shape[1] != self.n_dims or len(p) < window:
+            raise InvalidInputError(f"points: expected shape (>= {window}, {self.n_dims}), got {p.shape}")
+        logb = np.stack([self.log_emission(x) for x in p])
+        return np.stack([self.forward(logb[i:i + window]) for i in range(len(p) - window + 1)])
+
+
+class WindowedForward:
+    """Stateful windowed evaluation of a stream of resampled points (eqs. 10-11).
+
+    Parameters
+    ----------
+    bank : ModelBank
+        The models to compare the stream with.
+    window : int
+        Window length in resampled points (the paper's two).
+    """
+
+    def __init__(self, bank: ModelBank, window: int = 2) -> None:
+        if int(window) < 1:
+            raise InvalidInputError(f"window: must be >= 1, got {window!r}")
+        self.bank = bank
+        self.window = int(window)
+        self._logb = np.zeros((self.window, bank.n_models, bank.n_states))
+        self._count = 0
+        self._sum = np.zeros(bank.n_models)
+        self._q = 0
+        self.last = np.full(bank.n_models, -np.inf)
+
+    def reset(self) -> None:
+        """Start a new partial segment: empty window, empty eq. (10) average."""
+        self._count = 0
+        self._sum[:] = 0.0
+        self._q = 0
+        self.last = np.full(self.bank.n_models, -np.inf)
+
+    @property
+    def n_windows(self) -> int:
+        """Q: the number of windows averaged so far."""
+        return self._q
+
+    def mean_loglik(self) -> np.ndarray:
+        """Eq. (10): the mean windowed log-likelihood per model over the Q windows so far."""
+        if self._q == 0:
+            return np.full(self.bank.n_models, -np.inf)
+        return self._sum / self._q
+
+    def push(self, point: np.ndarray) -> bool:
+        """Add one resampled point; return True when it completed a window (scores updated)."""
+        w = self.window
+        if self._count >= w:
+            self._logb[:-1] = self._logb[1:]
+            self._logb[-1] = self.bank.log_emission(point)
+        else:
+            self._logb[self._count] = self.bank.log_emission(point)
+        self._count += 1
+        if self._count < w:
+            return False
+        self.last = self.bank.forward(self._logb)
+        self._sum += self.last
+        self._q += 1
+        return True

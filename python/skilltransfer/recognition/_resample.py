@@ -1,0 +1,185 @@
+"""Equidistant resampling of a 3-D trajectory (CHMM paper, Section II-C, Algorithm 1, eq. 5).
+
+The constant-rate trajectory is walked one line segment ``L_t = (T_{t-1}, T_t)`` at a time. While
+the segment crosses the sphere of radius ``R`` about the last resampled point ``T_n``, the crossing
+(ray-sphere intersection, the root in the direction of motion) becomes the next resampled point
+and the new sphere centre; when the segment ends inside the sphere, resampling moves on to the
+next segment. Consecutive resampled points are therefore exactly ``R`` apart (chord length), which
+removes the speed of the demonstration from the encoded data.
+
+Two implementations of the same algorithm: :func:`resample_equidistant` for a whole recording
+(offline, before encoding) and :class:`OnlineResampler` fed one sample at a time (the live
+stream). They share the intersection formula only, so a test comparing them checks the
+bookkeeping of the online state, not a function against itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from .._validation import check_points, check_positive
+
+__all__ = ["resample_equidistant", "resample_to_count", "OnlineResampler"]
+
+
+def _exit_parameter(c: np.ndarray, a: np.ndarray, b: np.ndarray, r2: float) -> float:
+    """Largest s in [0, 1] with |a + s (b - a) - c| = R, or -1 if the segment does not leave the
+    sphere (ray-sphere intersection: s^2 |d|^2 + 2 s d.(a - c) + |a - c|^2 - R^2 = 0)."""
+    d0 = b[0] - a[0]
+    d1 = b[1] - a[1]
+    d2 = b[2] - a[2]
+    f0 = a[0] - c[0]
+    f1 = a[1] - c[1]
+    f2 = a[2] - c[2]
+    qa = d0 * d0 + d1 * d1 + d2 * d2
+    if qa <= 0.0:
+        return -1.0
+    qb = d0 * f0 + d1 * f1 + d2 * f2  # half of the linear coefficient
+    qc = f0 * f0 + f1 * f1 + f2 * f2 - r2
+    disc = qb * qb - qa * qc
+    if disc < 0.0:
+        return -1.0
+    s = (-qb + math.sqrt(disc)) / qa
+    return s if 0.0 <= s <= 1.0 else -1.0
+
+
+def resample_equidistant(points: np.ndarray, radius_m: float, *, include_first: bool = True
+                         ) -> np.ndarray:
+    """Points spaced ``radius_m`` apart (Euclidean) along ``points`` (Algorithm 1, offline).
+
+    Parameters
+    ----------
+    points : ndarray, shape (n, 3)
+        Constant-rate trajectory [m].
+    radius_m : float
+        Equidistance spacing ``R`` [m].
+    include_first : bool
+        Start the result with ``points[0]`` (the algorithm's initial ``T_n``).
+
+    Returns
+    -------
+    ndarray, shape (k, 3)
+        Resampled points; consecutive ones are exactly ``radius_m`` apart. A trajectory that
+        never leaves the first sphere gives just its first point.
+
+    Raises
+    ------
+    InvalidInputError
+        Non-finite points, a shape other than (n, 3) or a non-positive radius.
+    """
+    p = check_points(points, "points", dim=3)
+    r = check_positive(radius_m, "radius_m")
+    r2 = r * r
+    centre = p[0].copy()
+    out = [centre.copy()] if include_first else []
+    for t in range(1, len(p)):
+        a = p[t - 1]
+        b = p[t]
+        while True:
+            s = _exit_parameter(centre, a, b, r2)
+            if s < 0.0:
+                break
+            centre = a + s * (b - a)
+            out.append(centre.copy())
+            a = centre  # continue on the rest of this segment
+    return np.asarray(out, dtype=float).reshape(-1, 3)
+
+
+def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
+    """Equidistant resampling with ``R`` chosen so that the result has ``n_points`` points.
+
+    The paper evaluates "resampled, equidistant trajectories with a set number of datapoints"
+    so that a fixed likelihood threshold applies to every segment. The chord spacing that gives
+    exactly ``n_points`` is found by bisection on ``R`` (the count is monotone in ``R``); the
+    path's end is appended if the last sphere stops short of it.
+
+    Raises
+    ------
+    InvalidInputError
+        Fewer than two distinct points or ``n_points < 2``.
+    """
+    p = check_points(points, "points", dim=3, min_points=2)
+    if int(n_points) < 2:
+        raise InvalidInputError(f"n_points: must be >= 2, got {n_points!r}")
+    n = int(n_points)
+    span = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+    if span <= 0.0:
+        raise InvalidInputError("points: the trajectory does not move (path length 0)")
+    lo, hi = span / (4.0 * n), span / max(n - 1, 1) * 1.0000001
+    best = None
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        q = resample_equidistant(p, mid)
+        if len(q) >= n:
+            best = q
+            lo = mid
+        else:
+            hi = mid
+        if len(q) == n:
+            break
+    if best is None:  # pragma: no cover - the lower bound always gives >= n points
+        best = resample_equidistant(p, lo)
+    return best[:n].copy()
+
+
+class OnlineResampler:
+    """Algorithm 1 sample by sample: feed live positions, get the new equidistant points.
+
+    Parameters
+    ----------
+    radius_m : float
+        Equidistance spacing ``R`` [m].
+
+    Examples
+    --------
+    >>> r = OnlineResampler(0.01)
+    >>> r.push([0.0, 0.0, 0.0]).shape, r.push([0.025, 0.0, 0.0]).shape
+    ((1, 3), (2, 3))
+    """
+
+    def __init__(self, radius_m: float) -> None:
+        self.radius_m = check_positive(radius_m, "radius_m")
+        self._r2 = self.radius_m * self.radius_m
+        self._centre: np.ndarray | None = None
+        self._last: np.ndarray | None = None
+        self._empty = np.empty((0, 3))
+
+    def reset(self) -> None:
+        """Forget the stream (the next pushed point starts a new trajectory)."""
+        self._centre = None
+        self._last = None
+
+    @property
+    def last_point(self) -> np.ndarray | None:
+        """The latest resampled point (the current sphere centre), or ``None``."""
+        return None if self._centre is None else self._centre.copy()
+
+    def push(self, position: np.ndarray) -> np.ndarray:
+        """Feed one sample; return the resampled points it completes, shape (k, 3), k >= 0.
+
+        The very first sample is returned as the first resampled point (Algorithm 1's
+        initial ``T_n``).
+        """
+        b = np.asarray(position, dtype=float)
+        if b.shape != (3,) or not (math.isfinite(b[0]) and math.isfinite(b[1]) and math.isfinite(b[2])):
+            raise InvalidInputError(f"position: expected 3 finite numbers, got {position!r}")
+        if self._centre is None:
+            self._centre = b.copy()
+            self._last = b.copy()
+            return b.reshape(1, 3).copy()
+        a = self._last
+        centre = self._centre
+        found = []
+        while True:
+            s = _exit_parameter(centre, a, b, self._r2)
+            if s < 0.0:
+                break
+            centre = a + s * (b - a)
+            found.append(centre)
+            a = centre
+        self._centre = centre
+        self._last = b.copy()
+        return np.asarray(found).reshape(-1, 3) if found else self._empty
