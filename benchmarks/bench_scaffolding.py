@@ -20,7 +20,7 @@ N_SIM = 1000
 
 def _knot():
     from skilltransfer.scaffolding import detect_events, parse_template
-    from skilltransfer.scaffolding.knot import template_text
+    from skilltransfer.pipelines.knot import template_text
     from skilltransfer.synthetic import generate_knot_demonstrations
 
     demo = generate_knot_demonstrations(1, seed=3, non_compliant_fraction=0.0)[0]

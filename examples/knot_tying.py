@@ -28,7 +28,7 @@ from scipy.spatial.transform import Rotation
 from skilltransfer._atomic import atomic_write_text
 from skilltransfer.plugins import get_registry
 from skilltransfer.scaffolding import instantiate_task, learn_task, parse_template
-from skilltransfer.scaffolding.knot import path_deviation, template_text
+from skilltransfer.pipelines.knot import path_deviation, template_text
 from skilltransfer.synthetic import (
     ORGAN_ORIGIN,
     generate_knot_demonstrations,

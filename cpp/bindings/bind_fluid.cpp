@@ -9,7 +9,6 @@
 #include "skilltransfer/fluid/arc_length_spline.hpp"
 #include "skilltransfer/fluid/mac_solver.hpp"
 #include "skilltransfer/fluid/stirring.hpp"
-#include "skilltransfer/fluid/trajectory_metrics.hpp"
 
 namespace py = pybind11;
 using namespace skilltransfer::fluid;
@@ -263,10 +262,6 @@ void bind_fluid(py::module_& m) {
       },
       py::arg("solver"), py::arg("config"), py::arg("points"), py::arg("times"),
       py::arg("velocities"), "Stir the flow along the samples and advect a particle.");
-  m.def("dtw_distance", &dtw_distance, py::arg("a"), py::arg("b"),
-        "Dynamic-time-warping distance of trajectories (n, d) and (m, d).");
-  m.def("distance_to_polyline", &distance_to_polyline, py::arg("points"), py::arg("polyline"),
-        "Distance (k,) of points (k, d) to the nearest segment of a polyline (n, d).");
   m.def("outflow_fade", &outflow_fade, py::arg("t"), py::arg("t_end"), py::arg("config"));
 }
 

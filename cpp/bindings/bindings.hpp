@@ -7,4 +7,6 @@ void bind_errors(pybind11::module_& m);
 void bind_kinematics(pybind11::module_& m);
 void bind_fluid(pybind11::module_& m);
 void bind_trocar(pybind11::module_& m);
+void bind_geometry(pybind11::module_& m);
+void bind_metrics(pybind11::module_& m);
 }  // namespace skilltransfer::bindings

@@ -6,10 +6,15 @@ using namespace skilltransfer::bindings;
 PYBIND11_MODULE(_core, m) {
   m.doc() = "skilltransfer C++ core (Eigen, Orocos KDL)";
   bind_errors(m);
-  auto kin = m.def_submodule("kinematics", "Serial-chain kinematics built on KDL");
+  // Everything kinematic lives in one submodule: serial chains on KDL, trocar (RCM)
+  // kinematics and the PSM-style arm; closed-chain solvers join it with a bind_<name> each.
+  auto kin = m.def_submodule("kinematics", "Serial chains (KDL), trocar (RCM) kinematics, PSM arm");
   bind_kinematics(kin);
+  bind_trocar(kin);
   auto fluid = m.def_submodule("fluid", "MAC Navier-Stokes solver, arc-length spline, stirring");
   bind_fluid(fluid);
-  auto trocar = m.def_submodule("trocar", "Trocar (RCM) kinematics and the PSM-style arm");
-  bind_trocar(trocar);
+  auto geometry = m.def_submodule("geometry", "Clearances: capsules against zone primitives");
+  bind_geometry(geometry);
+  auto metrics = m.def_submodule("metrics", "Trajectory comparison metrics");
+  bind_metrics(metrics);
 }

@@ -1,11 +1,11 @@
-#include "skilltransfer/trocar/psm.hpp"
+#include "skilltransfer/kinematics/psm.hpp"
 
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
 #include <random>
 
-using namespace skilltransfer::trocar;
+using namespace skilltransfer::kinematics;
 
 namespace {
 

@@ -6,7 +6,6 @@
 #include "skilltransfer/errors.hpp"
 #include "skilltransfer/fluid/arc_length_spline.hpp"
 #include "skilltransfer/fluid/stirring.hpp"
-#include "skilltransfer/fluid/trajectory_metrics.hpp"
 
 using namespace skilltransfer;
 using namespace skilltransfer::fluid;
@@ -95,16 +94,4 @@ TEST(Stirring, RejectsInconsistentSamples) {
   EXPECT_THROW(instantiate(solver, cfg, outside, p.times, p.velocities), InvalidInput);
   cfg.fade_width_s = 0;
   EXPECT_THROW(instantiate(solver, cfg, p.points, p.times, p.velocities), InvalidInput);
-}
-
-TEST(TrajectoryMetrics, DtwOfShiftedCopies) {
-  Eigen::MatrixXd a(3, 2), b(4, 2);
-  a << 0, 0, 1, 0, 2, 0;
-  b << 0, 0, 1, 0, 1, 0, 2, 0;  // a repeated sample costs nothing
-  EXPECT_DOUBLE_EQ(dtw_distance(a, b), 0.0);
-  Eigen::MatrixXd c = a.array() + 0.5;
-  // Each of the three aligned pairs is sqrt(0.5) apart.
-  EXPECT_NEAR(dtw_distance(a, c), 3 * std::sqrt(0.5), 1e-12);
-  EXPECT_THROW(dtw_distance(a, Eigen::MatrixXd(0, 2)), InvalidInput);
-  EXPECT_THROW(dtw_distance(a, Eigen::MatrixXd::Zero(2, 3)), InvalidInput);
 }

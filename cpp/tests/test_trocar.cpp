@@ -1,4 +1,4 @@
-#include "skilltransfer/trocar/trocar.hpp"
+#include "skilltransfer/kinematics/trocar.hpp"
 
 #include <gtest/gtest.h>
 
@@ -6,7 +6,7 @@
 #include <cmath>
 #include <random>
 
-using namespace skilltransfer::trocar;
+using namespace skilltransfer::kinematics;
 
 namespace {
 

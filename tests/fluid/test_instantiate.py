@@ -6,13 +6,13 @@ import numpy as np
 import pytest
 
 from skilltransfer.errors import InvalidInputError
+from skilltransfer.metrics import distance_to_polyline
 from skilltransfer.fluid import (
     FluidConfig,
     Instantiation,
     PlaneFrame,
     calibrate,
     detect_vortex_capture,
-    distance_to_polyline,
     instantiate_in_plane,
     instantiate_primitive,
 )

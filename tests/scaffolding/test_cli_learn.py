@@ -82,7 +82,7 @@ def test_parse_frame_errors(text):
 
 
 def test_instantiate_with_the_simulations_planner(files, tmp_path, capsys):
-    from skilltransfer.scaffolding.knot import sim_tools
+    from skilltransfer.pipelines.knot import sim_tools
 
     _, paths = files
     kb = tmp_path / "kb"

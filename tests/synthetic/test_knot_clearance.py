@@ -29,7 +29,7 @@ from skilltransfer.synthetic import (
 
 #: Required clearance between instrument bodies (shaft-shaft, shaft-jaw) [m].
 MARGIN_M = 1e-3
-#: The knot job's organ displacement (skilltransfer.scaffolding.knot.DEFAULT_SHIFT_M).
+#: The knot job's organ displacement (skilltransfer.pipelines.knot.DEFAULT_SHIFT_M).
 SHIFT = np.array([0.03, 0.01, 0.0])
 SMALL = InstrumentGeometry(shaft_radius=0.0025, jaw_radius=0.001)
 
@@ -179,7 +179,7 @@ def test_geometric_check_detects_the_old_flat_loop_collision():
 
 def test_knot_job_executes_the_learned_knot_without_collisions(tmp_path):
     """Issue 5: the learned trajectory, instantiated at the shifted organ, runs contact-free."""
-    from skilltransfer.scaffolding.knot import run_knot_job
+    from skilltransfer.pipelines.knot import run_knot_job
 
     rep = run_knot_job(tmp_path, progress=False)
     assert rep["counts"]["compliant_accepted"] == rep["counts"]["compliant"] == 24

@@ -4,8 +4,9 @@ skilltransfer C++ core (Eigen, Orocos KDL)
 from __future__ import annotations
 from . import kinematics
 from . import fluid
-from . import trocar
-__all__: list[str] = ['fluid', 'kinematics', 'trocar']
+from . import geometry
+from . import metrics
+__all__: list[str] = ['fluid', 'geometry', 'kinematics', 'metrics']
 def _raise_for_test(kind: str) -> None:
     """
     Throw a C++ error of the given kind (tests the translation).

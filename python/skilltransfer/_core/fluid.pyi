@@ -6,7 +6,7 @@ import collections.abc
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['ArcLengthSamples', 'BoundaryType', 'CubicSpline2', 'MacConfig', 'MacSolver', 'PresetMode', 'Side', 'StirConfig', 'StirResult', 'WallCondition', 'distance_to_polyline', 'dtw_distance', 'instantiate', 'outflow_fade', 'sample_equal_arc_length']
+__all__: list[str] = ['ArcLengthSamples', 'BoundaryType', 'CubicSpline2', 'MacConfig', 'MacSolver', 'PresetMode', 'Side', 'StirConfig', 'StirResult', 'WallCondition', 'instantiate', 'outflow_fade', 'sample_equal_arc_length']
 class BoundaryType:
     """
     Type of a domain wall (GDN sec. 3.1.3).
@@ -516,14 +516,6 @@ class StirResult:
     @property
     def time(self) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
         ...
-def distance_to_polyline(points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"], polyline: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"]) -> typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"]:
-    """
-    Distance (k,) of points (k, d) to the nearest segment of a polyline (n, d).
-    """
-def dtw_distance(a: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"], b: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.f_contiguous"]) -> float:
-    """
-    Dynamic-time-warping distance of trajectories (n, d) and (m, d).
-    """
 def instantiate(solver: MacSolver, config: StirConfig, points: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.f_contiguous"], times: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 1]"], velocities: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, 2]", "flags.f_contiguous"]) -> StirResult:
     """
     Stir the flow along the samples and advect a particle.

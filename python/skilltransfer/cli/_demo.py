@@ -1,7 +1,7 @@
 """``skilltransfer demo [JOB]``: the main jobs on embedded default data.
 
-Jobs are registered in ``JOBS`` (name -> (help, callable(out_dir) -> summary dict)); the first
-one is the default that ``make demo`` runs.
+Jobs are registered in ``JOBS`` (name -> (help, callable(out_dir) -> summary dict));
+``DEFAULT_JOB`` is the one that ``make demo`` and a bare ``skilltransfer demo`` run.
 """
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from ..pipelines.lasa_segmentation import run_lasa_segmentation
 
 
 def _knot(out: pathlib.Path) -> dict:
-    from ..scaffolding.knot import run_knot_job
+    from ..pipelines.knot import run_knot_job
 
     return run_knot_job(out / "knot")
 
@@ -25,7 +25,8 @@ JOBS: dict[str, tuple[str, Callable[[pathlib.Path], dict]]] = {
     "knot": ("learn the three-instrument knot from 30 synthetic demonstrations, instantiate it at a "
              "shifted organ; report, trajectory and PNGs in out/knot", _knot),
 }
-DEFAULT_JOB = "lasa"
+#: ``skilltransfer demo`` without a job name runs the knot job, as the README says.
+DEFAULT_JOB = "knot"
 
 
 def register(sub: argparse._SubParsersAction) -> None:

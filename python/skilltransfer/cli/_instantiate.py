@@ -49,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     frames = dict(parse_frame(f) for f in args.frame)
     planner = None
     if args.plan:
-        from ..scaffolding.knot import _planner_from_sim, sim_tools
+        from ..pipelines.knot import _planner_from_sim, sim_tools
 
         _, plan, note = sim_tools()
         if plan is None:

@@ -32,7 +32,6 @@ from ._instantiate import (
     instantiate_in_plane,
     instantiate_primitive,
 )
-from ._metrics import distance_to_polyline, dtw_distance, rmse, swept_error_area
 
 __all__ = [
     "ArcLengthSamples",
@@ -52,13 +51,9 @@ __all__ = [
     "WallCondition",
     "calibrate",
     "detect_vortex_capture",
-    "distance_to_polyline",
-    "dtw_distance",
     "ghia_table",
     "instantiate_in_plane",
     "instantiate_primitive",
     "lid_driven_cavity",
-    "rmse",
     "sample_equal_arc_length",
-    "swept_error_area",
 ]

@@ -19,7 +19,7 @@ import numpy as np
 
 from .._validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
-from ._metrics import distance_to_polyline, total_turning
+from ..metrics import distance_to_polyline, total_turning
 
 __all__ = [
     "FluidConfig",

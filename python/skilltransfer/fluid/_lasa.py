@@ -6,7 +6,7 @@ from typing import Any, Callable, Mapping
 
 import numpy as np
 
-from ._metrics import dtw_distance, resample_by_time, rmse, swept_error_area
+from ..metrics import dtw_distance, resample_by_time, rmse, swept_error_area
 
 __all__ = ["reproduction_metrics", "reproduce_shape", "fluid_method"]
 

@@ -1,4 +1,10 @@
-"""Serial-chain kinematics (C++ core on Orocos KDL).
+"""Kinematics, all in one place (C++ core; serial chains on Orocos KDL).
+
+- Serial chains from Denavit-Hartenberg rows: :class:`DHChain` (FK, geometric Jacobian, batch FK).
+- Trocar (remote-centre-of-motion) kinematics: :class:`Trocar` with :class:`TrocarLimits`,
+  closed-form inverse and batched inverse for whole trajectories.
+- The dVRK-PSM-style arm about a trocar: :class:`PsmArm` (a KDL chain checked against the
+  closed form).
 
 Examples
 --------
@@ -11,6 +17,26 @@ Examples
 
 from __future__ import annotations
 
-from .._core.kinematics import DHChain, DHConvention, DHRow, JointType
+from .._core.kinematics import (
+    DHChain,
+    DHConvention,
+    DHRow,
+    JointType,
+    PsmArm,
+    Trocar,
+    TrocarLimitError,
+    TrocarLimits,
+    TrocarStatus,
+)
 
-__all__ = ["DHChain", "DHConvention", "DHRow", "JointType"]
+__all__ = [
+    "DHChain",
+    "DHConvention",
+    "DHRow",
+    "JointType",
+    "PsmArm",
+    "Trocar",
+    "TrocarLimitError",
+    "TrocarLimits",
+    "TrocarStatus",
+]

@@ -5,8 +5,9 @@ The world frame follows the knot-tying setup (z up, metres, table top at z = 0):
 organ (ellipsoid, semi-axes 0.06 x 0.05 x 0.04 m) on the table, instruments inserted through
 trocars in a ribcage-like mock-up (see :mod:`skilltransfer.sim._layout`).
 
-The kinematics (``Trocar``, ``PsmArm``) and the clearance fast path (``ClearanceChecker``)
-are C++ (``skilltransfer._core.trocar``); the scene (pybullet), planning (OMPL) and FCL checks
+The kinematics (``Trocar``, ``PsmArm``) live in :mod:`skilltransfer.kinematics` and are
+re-exported here for scene code; the clearance fast path (``ClearanceChecker``) is C++
+(``skilltransfer._core.geometry``); the scene (pybullet), planning (OMPL) and FCL checks
 are imported lazily so that ``import skilltransfer.sim`` stays cheap.
 
 Examples
@@ -24,16 +25,8 @@ from __future__ import annotations
 import importlib
 from typing import Any
 
-from .._core.trocar import (
-    ClearanceChecker,
-    PsmArm,
-    Trocar,
-    TrocarLimitError,
-    TrocarLimits,
-    TrocarStatus,
-    Zone,
-    ZoneShape,
-)
+from .._core.geometry import ClearanceChecker, Zone, ZoneShape
+from ..kinematics import PsmArm, Trocar, TrocarLimitError, TrocarLimits, TrocarStatus
 from ._layout import (
     ENDOSCOPE_TIP,
     INSTRUMENT,

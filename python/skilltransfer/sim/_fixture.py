@@ -24,7 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .._core.trocar import Trocar, TrocarStatus
+from ..kinematics import Trocar, TrocarStatus
 from .._validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
 from ._layout import INSTRUMENT, InstrumentGeometry

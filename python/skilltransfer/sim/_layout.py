@@ -94,7 +94,7 @@ def trocar_rotation(arm: str, aim=None) -> np.ndarray:
 
 def scene_trocar(arm: str, aim=None):
     """The :class:`~skilltransfer.sim.Trocar` of a scene arm (fulcrum + frame, default limits)."""
-    from .._core.trocar import Trocar
+    from ..kinematics import Trocar
 
     return Trocar(TROCAR_POINTS[arm], trocar_rotation(arm, aim))
 

@@ -25,7 +25,7 @@ from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 
-from .._core.trocar import Trocar
+from ..kinematics import Trocar
 from .._validation import check_array, check_positive
 from ..errors import InvalidInputError
 from ._layout import (

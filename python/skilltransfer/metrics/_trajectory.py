@@ -7,6 +7,7 @@ import numpy as np
 from .._validation import check_points
 
 __all__ = [
+    "max_deviation",
     "distance_to_polyline",
     "rmse",
     "dtw_distance",
@@ -33,7 +34,7 @@ def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray
     -------
     ndarray, shape (k,)
     """
-    from .._core import fluid as _f
+    from .._core import metrics as _m
 
     p = np.asarray(points, dtype=float)
     q = np.asarray(polyline, dtype=float)
@@ -41,7 +42,7 @@ def distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray
         raise ValueError(f"distance_to_polyline: expected 2-D arrays, got shapes {p.shape} and {q.shape}")
     if len(p) == 0:
         return np.empty(0)
-    return np.asarray(_f.distance_to_polyline(p, q))
+    return np.asarray(_m.distance_to_polyline(p, q))
 
 
 def _distance_to_polyline_numpy(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
@@ -86,11 +87,11 @@ def dtw_distance(a: np.ndarray, b: np.ndarray) -> float:
     D(i, j) = |a_i - b_j| + min(D(i-1, j), D(i, j-1), D(i-1, j-1)); computed in C++ because
     the recursion does not vectorise and LASA demonstrations have 1000 samples each.
     """
-    from .._core import fluid as _f
+    from .._core import metrics as _m
 
     a = check_points(a, "dtw a", dim=None)
     b = check_points(b, "dtw b", dim=a.shape[1])
-    return float(_f.dtw_distance(a, b))
+    return float(_m.dtw_distance(a, b))
 
 
 def swept_error_area(x: np.ndarray, x_hat: np.ndarray) -> float:
@@ -126,3 +127,13 @@ def total_turning(path: np.ndarray, spacing: float) -> float:
     d = np.diff(q, axis=0)
     ang = np.arctan2(d[:, 1], d[:, 0])
     return float(np.sum(np.angle(np.exp(1j * np.diff(ang)))))
+
+
+def max_deviation(points: np.ndarray, path: np.ndarray) -> float:
+    """Largest distance [m] of any of ``points`` (k, d) from the polyline ``path`` (n, d).
+
+    The deviation of a reproduction from the demonstrated path regardless of timing (the
+    fluid method's "max deviation", the ProMP evaluation's path error).
+    """
+    d = distance_to_polyline(points, path)
+    return float(d.max()) if d.size else 0.0

@@ -3,9 +3,9 @@
 #include <Eigen/Geometry>
 #include <random>
 
-#include "skilltransfer/trocar/clearance.hpp"
+#include "skilltransfer/geometry/clearance.hpp"
 
-using namespace skilltransfer::trocar;
+using namespace skilltransfer::geometry;
 using Eigen::Vector3d;
 
 namespace {

@@ -20,9 +20,9 @@ import numpy as np
 
 from .._atomic import atomic_write_text
 from ..errors import InvalidInputError, SkillTransferError
-from ._instantiate import InstantiatedTask, Planner, instantiate_task
-from ._learn import LearnResult, learn_task
-from ._template import load_template, parse_template
+from ..scaffolding import InstantiatedTask, LearnResult, instantiate_task, learn_task, load_template
+from ..scaffolding import parse_template
+from ..scaffolding._instantiate import Planner
 
 __all__ = ["DEFAULT_SHIFT_M", "KNOT_TEMPLATE", "path_deviation", "run_knot_job", "sim_tools", "template_text"]
 
@@ -171,7 +171,7 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
         knot_ground_truth,
         nominal_knot_primitives,
     )
-    from ._plots import plot_events, plot_instantiation, plot_segmentation
+    from ..scaffolding._plots import plot_events, plot_instantiation, plot_segmentation
 
     def say(msg: str) -> None:
         if progress:

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from skilltransfer.fluid import distance_to_polyline, dtw_distance, rmse, swept_error_area
-from skilltransfer.fluid._metrics import _distance_to_polyline_numpy, total_turning
+from skilltransfer.metrics import distance_to_polyline, dtw_distance, rmse, swept_error_area
+from skilltransfer.metrics._trajectory import _distance_to_polyline_numpy, total_turning
 
 
 def _dtw_brute(a, b):

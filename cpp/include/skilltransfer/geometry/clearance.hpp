@@ -10,9 +10,9 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "skilltransfer/trocar/trocar.hpp"
+#include "skilltransfer/errors.hpp"
 
-namespace skilltransfer::trocar {
+namespace skilltransfer::geometry {
 
 enum class ZoneShape { sphere = 0, ellipsoid = 1, capsule = 2, box = 3 };
 
@@ -36,6 +36,7 @@ struct InstrumentShape {
   double jaw_radius = 0.0015;
 };
 
+using RowMatrixX3d = Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>;
 using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
 class ClearanceChecker {
@@ -87,4 +88,4 @@ class ClearanceChecker {
   std::vector<Zone> zones_;
 };
 
-}  // namespace skilltransfer::trocar
+}  // namespace skilltransfer::geometry

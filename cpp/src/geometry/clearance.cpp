@@ -1,11 +1,13 @@
-#include "skilltransfer/trocar/clearance.hpp"
+#include "skilltransfer/geometry/clearance.hpp"
+
+#include <Eigen/Geometry>  // determinant, quaternions
 
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <string>
 
-namespace skilltransfer::trocar {
+namespace skilltransfer::geometry {
 namespace {
 
 double point_segment_t(const Eigen::Vector3d& p, const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
@@ -354,4 +356,4 @@ void ClearanceChecker::capsule_pair_clearance(const Eigen::Ref<const RowMatrixX3
   }
 }
 
-}  // namespace skilltransfer::trocar
+}  // namespace skilltransfer::geometry

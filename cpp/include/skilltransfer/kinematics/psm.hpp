@@ -10,9 +10,9 @@
 #include <Eigen/Core>
 
 #include "skilltransfer/kinematics/dh_chain.hpp"
-#include "skilltransfer/trocar/trocar.hpp"
+#include "skilltransfer/kinematics/trocar.hpp"
 
-namespace skilltransfer::trocar {
+namespace skilltransfer::kinematics {
 
 using Vector6d = Eigen::Matrix<double, 6, 1>;
 using Matrix6d = Eigen::Matrix<double, 6, 6>;
@@ -94,4 +94,4 @@ class PsmArm {
   Eigen::Matrix4d T_6_tip_;
 };
 
-}  // namespace skilltransfer::trocar
+}  // namespace skilltransfer::kinematics

@@ -20,7 +20,7 @@
 
 #include "skilltransfer/errors.hpp"
 
-namespace skilltransfer::trocar {
+namespace skilltransfer::kinematics {
 
 /// A tip target the instrument cannot reach through its trocar (outside the insertion range
 /// or the yaw/pitch limits). Surfaces in Python as skilltransfer.sim.TrocarLimitError, a
@@ -133,4 +133,4 @@ class Trocar {
   TrocarLimits limits_;
 };
 
-}  // namespace skilltransfer::trocar
+}  // namespace skilltransfer::kinematics

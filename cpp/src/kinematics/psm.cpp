@@ -1,4 +1,4 @@
-#include "skilltransfer/trocar/psm.hpp"
+#include "skilltransfer/kinematics/psm.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
@@ -8,7 +8,7 @@
 #include <kdl/jntarray.hpp>
 #include <string>
 
-namespace skilltransfer::trocar {
+namespace skilltransfer::kinematics {
 namespace {
 
 using kinematics::DHConvention;
@@ -226,4 +226,4 @@ Vector6d PsmArm::inverse_pose(const Eigen::Matrix4d& T_world_tip, double tol, in
                      " iterations from each of 16 roll seeds");
 }
 
-}  // namespace skilltransfer::trocar
+}  // namespace skilltransfer::kinematics

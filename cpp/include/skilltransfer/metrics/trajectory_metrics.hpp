@@ -5,7 +5,7 @@
 
 #include "skilltransfer/errors.hpp"
 
-namespace skilltransfer::fluid {
+namespace skilltransfer::metrics {
 
 /// Dynamic-time-warping distance: the minimum over monotone alignments of the summed Euclidean
 /// distances, D(i, j) = |a_i - b_j| + min(D(i-1, j), D(i, j-1), D(i-1, j-1)).
@@ -20,4 +20,4 @@ double dtw_distance(const Eigen::Ref<const Eigen::MatrixXd>& a,
 Eigen::VectorXd distance_to_polyline(const Eigen::Ref<const Eigen::MatrixXd>& points,
                                      const Eigen::Ref<const Eigen::MatrixXd>& polyline);
 
-}  // namespace skilltransfer::fluid
+}  // namespace skilltransfer::metrics

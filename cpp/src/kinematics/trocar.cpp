@@ -1,10 +1,10 @@
-#include "skilltransfer/trocar/trocar.hpp"
+#include "skilltransfer/kinematics/trocar.hpp"
 
 #include <algorithm>
 #include <cmath>
 #include <sstream>
 
-namespace skilltransfer::trocar {
+namespace skilltransfer::kinematics {
 
 const char* status_name(TrocarStatus s) {
   switch (s) {
@@ -203,4 +203,4 @@ void Trocar::forward_batch(const Eigen::Ref<const RowMatrixX4d>& joints,
   }
 }
 
-}  // namespace skilltransfer::trocar
+}  // namespace skilltransfer::kinematics

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 from skilltransfer.io import load_demonstration
 from skilltransfer.scaffolding import KnowledgeBase
-from skilltransfer.scaffolding.knot import path_deviation, run_knot_job, template_text
+from skilltransfer.pipelines.knot import path_deviation, run_knot_job, template_text
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -96,7 +96,7 @@ def test_example_script_runs(tmp_path):
 def test_simulation_hooks_are_used_when_available(tmp_path, monkeypatch):
     """With a simulation package present the job plans chunk sections with it and adds its
     execution report; a failing execution is reported, not fatal."""
-    from skilltransfer.scaffolding import knot
+    from skilltransfer.pipelines import knot
 
     planned, executed = [], []
 

@@ -1,11 +1,11 @@
-#include "skilltransfer/fluid/trajectory_metrics.hpp"
+#include "skilltransfer/metrics/trajectory_metrics.hpp"
 
 #include <algorithm>
 #include <limits>
 #include <string>
 #include <vector>
 
-namespace skilltransfer::fluid {
+namespace skilltransfer::metrics {
 
 double dtw_distance(const Eigen::Ref<const Eigen::MatrixXd>& a,
                     const Eigen::Ref<const Eigen::MatrixXd>& b) {
@@ -77,4 +77,4 @@ Eigen::VectorXd distance_to_polyline(const Eigen::Ref<const Eigen::MatrixXd>& po
   return out;
 }
 
-}  // namespace skilltransfer::fluid
+}  // namespace skilltransfer::metrics
