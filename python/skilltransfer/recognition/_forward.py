@@ -50,19 +50,52 @@ class ModelBank:
         self.W = np.concatenate([m.precision_factor for m in models])  # (K N, D, D)
         self.logc = np.concatenate([m.log_norm for m in models])  # (K N,)
         self.A = np.stack([m.transmat for m in models])  # (K, N, N)
+        with np.errstate(divide="ignore"):
+            self.log_A = np.log(self.A)
         self.log_start = np.stack([m.log_occupancy for m in models])  # (K, N)
         self.log_start_pi = np.stack([m.log_startprob for m in models])
-        for a in (self.means, self.W, self.logc, self.A, self.log_start, self.log_start_pi):
+        # log N(x; mu, S) = -1/2 x^T P x + (P mu)^T x + c is linear in the monomials of x:
+        # phi(x) = (x_i x_j for i <= j, x_i, 1). One (K N, n_phi) matrix-vector product gives the
+        # emissions of every state of every model; the (x - mu) form above is kept for the
+        # batched evaluation of many points, where it is better conditioned.
+        P = np.einsum("sji,sjk->sik", self.W, self.W)  # W^T W = inverse covariance
+        iu = np.triu_indices(d)
+        quad = -0.5 * P * (2.0 - np.eye(d))[None]  # off-diagonal terms appear twice
+        lin = np.einsum("sij,sj->si", P, self.means)
+        const = self.logc - 0.5 * np.einsum("si,si->s", lin, self.means)
+        self._iu = iu
+        self._coef = np.ascontiguousarray(np.column_stack([quad[:, iu[0], iu[1]], lin, const]))
+        for a in (self.means, self.W, self.logc, self.A, self.log_A, self.log_start,
+                  self.log_start_pi, self._coef):
             a.setflags(write=False)
+        self._phi = np.empty(self._coef.shape[1])
+        self._phi[-1] = 1.0
+        self._shape = (self.n_models, self.n_states)
+        self._base2 = (self.log_start[:, :, None] + self.log_A)  # (K, N, N) for two-point windows
 
     def log_emission(self, x: np.ndarray) -> np.ndarray:
         """log b_i(x) of one point for every state of every model, shape (K, N)."""
+        phi = self._phi
+        d = self.n_dims
+        xo = np.outer(x, x)
+        phi[: len(self._iu[0])] = xo[self._iu]
+        phi[len(self._iu[0]): len(self._iu[0]) + d] = x
+        return (self._coef @ phi).reshape(self._shape)
+
+    def log_emission_stable(self, x: np.ndarray) -> np.ndarray:
+        """The same emissions from the centred form ``|W (x - mu)|^2`` (reference)."""
         diff = x[None, :] - self.means  # (K N, D)
         z = np.matmul(self.W, diff[:, :, None])[:, :, 0]
-        return (self.logc - 0.5 * np.einsum("sd,sd->s", z, z)).reshape(self.n_models, self.n_states)
+        return (self.logc - 0.5 * np.einsum("sd,sd->s", z, z)).reshape(self._shape)
 
     def forward(self, logb: np.ndarray, *, start: str = "occupancy") -> np.ndarray:
         """log P(window | lambda_k) for every model from emissions ``logb`` (T, K, N) -> (K,)."""
+        if logb.shape[0] == 2 and start == "occupancy":
+            # The paper's two-point window in one expression:
+            # log sum_ij s_i b_i(x1) a_ij b_j(x2), maximum factored out.
+            M = self._base2 + logb[0][:, :, None] + logb[1][:, None, :]
+            m = M.max(axis=(1, 2))
+            return m + np.log(np.exp(M - m[:, None, None]).sum(axis=(1, 2)))
         log_a = (self.log_start if start == "occupancy" else self.log_start_pi) + logb[0]
         for t in range(1, logb.shape[0]):
             m = log_a.max(axis=1, keepdims=True)

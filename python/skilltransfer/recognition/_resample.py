@@ -125,6 +125,23 @@ def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
     return best[:n].copy()
 
 
+def _exit_parameter_f(c0: float, c1: float, c2: float, a0: float, a1: float, a2: float,
+                      b0: float, b1: float, b2: float, r2: float) -> float:
+    """:func:`_exit_parameter` on plain floats (the live loop avoids numpy scalar overhead)."""
+    d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
+    f0, f1, f2 = a0 - c0, a1 - c1, a2 - c2
+    qa = d0 * d0 + d1 * d1 + d2 * d2
+    if qa <= 0.0:
+        return -1.0
+    qb = d0 * f0 + d1 * f1 + d2 * f2
+    qc = f0 * f0 + f1 * f1 + f2 * f2 - r2
+    disc = qb * qb - qa * qc
+    if disc < 0.0:
+        return -1.0
+    s = (-qb + math.sqrt(disc)) / qa
+    return s if 0.0 <= s <= 1.0 else -1.0
+
+
 class OnlineResampler:
     """Algorithm 1 sample by sample: feed live positions, get the new equidistant points.
 
@@ -163,23 +180,33 @@ class OnlineResampler:
         The very first sample is returned as the first resampled point (Algorithm 1's
         initial ``T_n``).
         """
-        b = np.asarray(position, dtype=float)
-        if b.shape != (3,) or not (math.isfinite(b[0]) and math.isfinite(b[1]) and math.isfinite(b[2])):
+        try:
+            b0, b1, b2 = (float(v) for v in position)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"position: expected 3 finite numbers, got {position!r}") from None
+        if not (math.isfinite(b0) and math.isfinite(b1) and math.isfinite(b2)):
             raise InvalidInputError(f"position: expected 3 finite numbers, got {position!r}")
         if self._centre is None:
-            self._centre = b.copy()
-            self._last = b.copy()
-            return b.reshape(1, 3).copy()
-        a = self._last
-        centre = self._centre
-        found = []
+            self._centre = np.array([b0, b1, b2])
+            self._c = (b0, b1, b2)
+            self._l = (b0, b1, b2)
+            return self._centre.reshape(1, 3).copy()
+        a0, a1, a2 = self._l
+        c0, c1, c2 = self._c
+        found = None
+        r2 = self._r2
         while True:
-            s = _exit_parameter(centre, a, b, self._r2)
+            s = _exit_parameter_f(c0, c1, c2, a0, a1, a2, b0, b1, b2, r2)
             if s < 0.0:
                 break
-            centre = a + s * (b - a)
-            found.append(centre)
-            a = centre
-        self._centre = centre
-        self._last = b.copy()
-        return np.asarray(found).reshape(-1, 3) if found else self._empty
+            c0, c1, c2 = a0 + s * (b0 - a0), a1 + s * (b1 - a1), a2 + s * (b2 - a2)
+            if found is None:
+                found = []
+            found.append((c0, c1, c2))
+            a0, a1, a2 = c0, c1, c2
+        self._l = (b0, b1, b2)
+        if found is None:
+            return self._empty
+        self._c = (c0, c1, c2)
+        self._centre = np.array(self._c)
+        return np.array(found)

@@ -1,0 +1,135 @@
+"""CHMM task recognizer (CHMM haptic-guidance paper, Sections II-B to II-E).
+
+Tasks are stored in a :class:`~skilltransfer.recognition.TaskLibrary` (ordered or clustered
+primitive CHMMs). A whole recording is scored per task as the sum, over its velocity segments,
+of the best mean log-likelihood per point among the task's primitives of the segment's arm
+(Forward algorithm, eq. 8, position marginal; plus the log of the primitive's share of the
+task's movements) -- a log-score in nats, larger is better. Online, the recording is replayed
+sample by sample through :class:`~skilltransfer.recognition.TaskRecognizer` (the paper's state
+machine for ordered tasks, evidence accumulation for clustered ones).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from typing import Any
+
+from skilltransfer.demonstration import Demonstration
+from skilltransfer.errors import InvalidInputError
+from skilltransfer.plugins import Classification, Recognizer
+from skilltransfer.recognition import (
+    TaskLibrary,
+    TaskRecognizer,
+    default_segmenter,
+    movement_segments,
+    score_segment,
+    train_task,
+)
+
+
+class ChmmRecognizer(Recognizer):
+    """CHMM recognizer (see the module docstring).
+
+    Parameters
+    ----------
+    structure : {"auto", "ordered", "clustered"}
+        ``auto``: ordered when every demonstration has the same sequence of arm movements,
+        clustered otherwise.
+    frame : {"absolute", "relative"}
+        Segment positions as recorded, or relative to each segment's first point (recordings
+        from setups that differ by a translation, e.g. JIGSAWS).
+    n_states, n_points, n_clusters : int
+        States per primitive, resampled points per movement, primitive types per arm
+        (clustered).
+    min_speed_m_s, min_path_length_m, smoothing_samples
+        Velocity segmentation.
+    evidence_margin : float
+        Online, clustered tasks: log-score lead that identifies a task.
+    arms : sequence of str, optional
+        Arms to use (default: every arm of the first demonstration).
+    """
+
+    name = "chmm"
+
+    def __init__(self, structure: str = "auto", frame: str = "relative", n_states: int = 3,
+                 n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
+                 min_path_length_m: float = 0.01, smoothing_samples: int = 5,
+                 evidence_margin: float = 20.0, arms: Sequence[str] | None = None,
+                 library: TaskLibrary | None = None) -> None:
+        if structure not in ("auto", "ordered", "clustered"):
+            raise InvalidInputError(f"structure: expected auto, ordered or clustered, got {structure!r}")
+        self.structure = structure
+        self.frame = frame
+        self.n_states = int(n_states)
+        self.n_points = int(n_points)
+        self.n_clusters = int(n_clusters)
+        self.seg_params = {"min_speed_m_s": float(min_speed_m_s),
+                           "min_path_length_m": float(min_path_length_m),
+                           "smoothing_samples": int(smoothing_samples)}
+        self.evidence_margin = float(evidence_margin)
+        self.arms = list(arms) if arms is not None else None
+        self.library_ = library if library is not None else TaskLibrary()
+
+    @property
+    def task_names(self) -> list[str]:
+        return self.library_.names
+
+    def _segmenter(self):
+        return default_segmenter(**self.seg_params)
+
+    def fit(self, task: str, demonstrations: Sequence[Demonstration]) -> "ChmmRecognizer":
+        if not demonstrations:
+            raise InvalidInputError(f"task {task!r}: need at least one demonstration")
+        structure = self.structure
+        seg = self._segmenter()
+        if structure == "auto":
+            sigs = {tuple(m.arm for m in movement_segments(d, seg, self.arms)) for d in demonstrations}
+            structure = "ordered" if len(sigs) == 1 and len(demonstrations) >= 2 else "clustered"
+        model = train_task(task, demonstrations, structure=structure, segmenter=seg, arms=self.arms,
+                           n_states=self.n_states, n_points=self.n_points, frame=self.frame,
+                           n_clusters=self.n_clusters)
+        self.library_ = self.library_.with_task(model)
+        return self
+
+    def _check(self) -> None:
+        if len(self.library_) == 0:
+            raise InvalidInputError("the task library is empty: train a task first")
+
+    def classify(self, demonstration: Demonstration) -> Classification:
+        self._check()
+        total = {name: 0.0 for name in self.library_.names}
+        arms = self.arms or [a for a in demonstration.arm_names
+                             if any(a in t.arms for t in self.library_)]
+        for m in movement_segments(demonstration, self._segmenter(), arms):
+            scores = score_segment(self.library_, m.arm, m.points, first_only=False)
+            for name in total:
+                # A task with no primitive for this arm cannot explain the movement.
+                total[name] += scores[name][0] if name in scores else -1e3
+        best = max(total, key=total.get)
+        return Classification(best, total)
+
+    def classify_online(self, demonstration: Demonstration) -> Classification:
+        self._check()
+        offline = self.classify(demonstration)
+        rec = TaskRecognizer(self.library_, None, evidence_margin=self.evidence_margin,
+                             min_samples=4, **self.seg_params)
+        arms = self.arms or [a for a in demonstration.arm_names
+                             if any(a in t.arms for t in self.library_)]
+        t = demonstration[arms[0]].time
+        pos = {a: demonstration[a].position for a in arms}
+        for i in range(len(t)):
+            rec.step(float(t[i]), {a: pos[a][i] for a in arms})
+        rec.finish()
+        events = [{"t_s": e.t_s, "old": e.old.value, "new": e.new.value, "task": e.task,
+                   "primitive": e.primitive, "reason": e.reason} for e in rec.events]
+        t_id = None if rec.identified_at_s is None else float(rec.identified_at_s - t[0])
+        loglik = offline.loglik
+        return Classification(offline.task, loglik, t_id, rec.identified_task, events)
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        self.library_.save(path)
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str], **params: Any) -> "ChmmRecognizer":
+        return cls(library=TaskLibrary.load(path), **params)

@@ -1,0 +1,73 @@
+"""``skilltransfer recognize``: learn tasks into a CHMM task library and classify recordings.
+
+``recognize train --task NAME DEMO... --out LIB`` adds task NAME to library LIB (creating it,
+or replacing that task); ``recognize classify LIB DEMO --json [--online]`` prints
+``{"task": ..., "loglik": {...}}`` (plus ``"identified_at_s"`` when replayed online).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("recognize", help="CHMM task recognition (train a task library, classify)")
+    sp = p.add_subparsers(dest="recognize_command", required=True, metavar="RECOGNIZE_COMMAND")
+    t = sp.add_parser("train", help="add (or replace) a task in a task library")
+    t.add_argument("--task", required=True, help="task name")
+    t.add_argument("demos", nargs="+", type=pathlib.Path, help="demonstrations (.npz, .csv, JIGSAWS .txt)")
+    t.add_argument("--out", type=pathlib.Path, required=True, help="library path (LIB -> LIB.json + LIB.npz)")
+    t.add_argument("--recognizer", default="chmm", help="recognizer plugin (default chmm)")
+    t.add_argument("--structure", default="auto", choices=("auto", "ordered", "clustered"))
+    t.add_argument("--frame", default="relative", choices=("absolute", "relative"))
+    t.add_argument("--arms", nargs="+", default=None, help="arms to encode (default: all)")
+    t.set_defaults(func=train)
+    c = sp.add_parser("classify", help="classify a recording against a task library")
+    c.add_argument("library", type=pathlib.Path)
+    c.add_argument("demo", type=pathlib.Path)
+    c.add_argument("--json", action="store_true", help="print the result as JSON")
+    c.add_argument("--online", action="store_true", help="replay through the windowed state machine")
+    c.add_argument("--recognizer", default="chmm")
+    c.set_defaults(func=classify)
+
+
+def _recognizer_cls(name: str):
+    from ..plugins import get
+
+    return get("recognizers", name)
+
+
+def train(args: argparse.Namespace) -> int:
+    from .._stored import stored_paths
+    from ..io import load_demonstration
+
+    cls = _recognizer_cls(args.recognizer)
+    demos = [load_demonstration(p) for p in args.demos]
+    params = {"structure": args.structure, "frame": args.frame, "arms": args.arms}
+    if stored_paths(args.out)[0].exists():
+        rec = cls.load(args.out, **params)
+    else:
+        rec = cls(**params)
+    print(f"recognize: training task {args.task!r} from {len(demos)} demonstrations", file=sys.stderr)
+    rec.fit(args.task, demos)
+    rec.save(args.out)
+    print(json.dumps({"library": str(args.out), "tasks": rec.task_names}))
+    return 0
+
+
+def classify(args: argparse.Namespace) -> int:
+    from ..io import load_demonstration
+
+    rec = _recognizer_cls(args.recognizer).load(args.library)
+    demo = load_demonstration(args.demo)
+    res = rec.classify_online(demo) if args.online else rec.classify(demo)
+    out = res.as_json(online=args.online)
+    if args.json:
+        print(json.dumps(out))
+    else:
+        print(f"{args.demo}: {out['task']}" + (f" (identified at {out['identified_at_s']} s)"
+                                               if args.online else ""))
+    return 0

@@ -1,0 +1,183 @@
+"""Simulated user study of CHMM haptic guidance (CHMM paper, Sections III-IV, Table I).
+
+Both tasks (needle passing, peg transfer) are demonstrated in the two-arm scene, encoded into
+one task library (ordered primitive CHMMs, GMR setpoints), and performed by eight simulated
+operators with and without guidance. Guidance is engaged by the recognizer's state machine
+(search -> identify -> guidance) exactly as in the paper: a guided run in which recognition
+fails stays unguided and is reported. Metrics per run (both arms, from the start of the first
+movement to the end of the last): path length [m], workspace volume (sum of each arm's
+bounding cuboid) [m^3], time [s], RMS of the distance to the arm's regressed setpoint
+trajectories [m]. Per task and metric: the number of users who improved and two paired tests
+(one-sided: unguided > guided): the paired t-test and the exact Wilcoxon signed-rank test.
+
+Outputs: ``report.json`` and ``trajectories_<task>.png`` (Figs. 9-10), ``metrics_<task>.png``
+(Figs. 11-12).
+"""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import sys
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from .._atomic import atomic_open, atomic_write_text
+from ..metrics import distance_to_polyline
+from ..recognition import TaskLibrary, TaskRecognizer, train_task
+from ._guidance_tasks import STUDY_TASKS, demonstrate
+from ._operators import Operator, make_operators, perform
+
+__all__ = ["METRICS", "build_library", "run_metrics", "run_guidance_study", "SEGMENTATION"]
+
+METRICS = ("path_length_m", "workspace_volume_m3", "time_s", "rms_error_m")
+#: Velocity segmentation of the study (demonstrations and live stream).
+SEGMENTATION = {"min_speed_m_s": 0.012, "min_path_length_m": 0.008}
+
+
+def build_library(n_demos: int = 6, seed: int = 3, tasks: Sequence[str] = tuple(STUDY_TASKS)) -> TaskLibrary:
+    """Demonstrate and encode the study tasks (``n_demos`` demonstrations each, 20 Hz)."""
+    from ..recognition import default_segmenter
+
+    rng = np.random.default_rng(seed)
+    seg = default_segmenter(**SEGMENTATION)
+    lib = TaskLibrary()
+    for name in tasks:
+        demos = [demonstrate(STUDY_TASKS[name], rng=rng) for _ in range(n_demos)]
+        lib = lib.with_task(train_task(name, demos, segmenter=seg, n_points=20, radius_m=0.002,
+                                       threshold_margin=2.0))
+    return lib
+
+
+def run_metrics(run: dict, library: TaskLibrary, task: str) -> dict[str, float]:
+    """The paper's four metrics of one run (see the module docstring)."""
+    t = run["time"]
+    sel = (t >= run["t_start"]) & (t <= run["t_end"])
+    model = library[task]
+    length = vol = 0.0
+    sq: list[np.ndarray] = []
+    for arm, P in run["positions"].items():
+        p = P[sel]
+        length += float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+        vol += float(np.prod(p.max(axis=0) - p.min(axis=0)))
+        polys = [pr.setpoints for pr in model.primitives if pr.arm == arm]
+        if polys:
+            d = np.min([distance_to_polyline(p, np.asarray(s)) for s in polys], axis=0)
+            sq.append(d ** 2)
+    rms = float(np.sqrt(np.concatenate(sq).mean()))
+    return {"path_length_m": length, "workspace_volume_m3": vol,
+            "time_s": float(run["t_end"] - run["t_start"]), "rms_error_m": rms}
+
+
+def _paired_tests(unguided: np.ndarray, guided: np.ndarray) -> dict[str, float]:
+    from scipy import stats
+
+    d = unguided - guided
+    t = stats.ttest_rel(unguided, guided, alternative="greater")
+    w = stats.wilcoxon(d, alternative="greater", method="exact") if np.any(d != 0) else None
+    return {"p_ttest": float(t.pvalue), "p_wilcoxon": float(w.pvalue) if w is not None else 1.0}
+
+
+def run_guidance_study(out_dir: str | pathlib.Path, *, n_users: int = 8, guidance: str = "proportional",
+                       guidance_params: dict | None = None, rate_hz: float = 200.0, seed: int = 7,
+                       tasks: Sequence[str] = tuple(STUDY_TASKS), plots: bool = True,
+                       progress: bool = True) -> dict:
+    """Run the study and write ``report.json`` (+ plots) into ``out_dir``; returns the report.
+
+    Parameters
+    ----------
+    out_dir : path-like
+    n_users : int
+        Simulated operators.
+    guidance : str
+        Name of a registered guidance-law plugin.
+    guidance_params : dict, optional
+        Its constructor parameters (default: stiffness 250 N/m, 3 N saturation for
+        ``proportional``).
+    rate_hz : float
+        Haptic-loop rate of the simulation.
+    """
+    from ..plugins import get_registry
+
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    lib = build_library(tasks=tasks)
+    lib.save(out / "library")
+    params = dict(guidance_params or {})
+    ops = make_operators(n_users, seed)
+    report: dict = {"job": "guidance_study", "guidance": guidance, "guidance_params": params,
+                    "rate_hz": rate_hz, "users": [o.name for o in ops], "tasks": {}}
+    runs: dict[str, dict[str, list[dict]]] = {}
+    for task in tasks:
+        per = {"unguided": [], "guided": []}
+        engaged = []
+        runs[task] = {"unguided": [], "guided": []}
+        for i, op in enumerate(ops):
+            if progress:
+                print(f"guidance study: {task} {op.name} ({i + 1}/{len(ops)})", file=sys.stderr)
+            r0 = perform(STUDY_TASKS[task], op, None, rate_hz=rate_hz)
+            law = get_registry().create("guidance", guidance, **params)
+            rec = TaskRecognizer(lib, law, **SEGMENTATION)
+            r1 = perform(STUDY_TASKS[task], op, rec, rate_hz=rate_hz)
+            runs[task]["unguided"].append(r0)
+            runs[task]["guided"].append(r1)
+            per["unguided"].append(run_metrics(r0, lib, task))
+            per["guided"].append(run_metrics(r1, lib, task))
+            eng = [e for e in r1["events"] if e.new.value == "guidance"]
+            engaged.append({"user": op.name, "engaged": bool(eng),
+                            "engaged_at_s": eng[0].t_s - r1["t_start"] if eng else None,
+                            "task": eng[0].task if eng else None,
+                            "released": any("released" in e.reason for e in r1["events"])})
+        table = {}
+        for m in METRICS:
+            u = np.array([r[m] for r in per["unguided"]])
+            g = np.array([r[m] for r in per["guided"]])
+            table[m] = {"improved": int(np.sum(g < u)), "of": len(ops),
+                        "unguided_mean": float(u.mean()), "guided_mean": float(g.mean()),
+                        **_paired_tests(u, g)}
+        report["tasks"][task] = {"metrics": table, "recognition": engaged, "per_user": per}
+    report["elapsed_s"] = time.perf_counter() - t0
+    atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
+    if plots:
+        _plots(out, runs, report, lib)
+    return report
+
+
+def _plots(out: pathlib.Path, runs: dict, report: dict, lib: TaskLibrary) -> None:
+    from matplotlib.figure import Figure
+
+    colours = {"left": "tab:red", "right": "tab:blue"}
+    for task, r in runs.items():
+        fig = Figure(figsize=(10, 4.5))
+        for j, cond in enumerate(("unguided", "guided")):
+            ax = fig.add_subplot(1, 2, j + 1, projection="3d")
+            for run in r[cond]:
+                for arm, P in run["positions"].items():
+                    ax.plot(*(P * 1000).T, color=colours.get(arm, "k"), lw=0.6, alpha=0.6)
+            for p in lib[task].primitives:
+                ax.plot(*(np.asarray(p.setpoints) * 1000).T, color="0.2", lw=2)
+            ax.set_title(f"{task}: {cond}")
+            ax.set_xlabel("x [mm]")
+            ax.set_ylabel("y [mm]")
+            ax.set_zlabel("z [mm]")
+        with atomic_open(out / f"trajectories_{task}.png") as fh:
+            fig.savefig(fh, format="png", dpi=110)
+        fig = Figure(figsize=(12, 3.2))
+        per = report["tasks"][task]["per_user"]
+        for j, m in enumerate(METRICS):
+            ax = fig.add_subplot(1, 4, j + 1)
+            u = [x[m] for x in per["unguided"]]
+            g = [x[m] for x in per["guided"]]
+            idx = np.arange(len(u))
+            ax.bar(idx - 0.2, u, 0.4, label="unguided", color="0.6")
+            ax.bar(idx + 0.2, g, 0.4, label="guided", color="tab:green")
+            st = report["tasks"][task]["metrics"][m]
+            ax.set_title(f"{m}\n{st['improved']}/{st['of']} improved, p={st['p_wilcoxon']:.3g}", fontsize=8)
+            ax.set_xlabel("user")
+        fig.axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        with atomic_open(out / f"metrics_{task}.png") as fh:
+            fig.savefig(fh, format="png", dpi=110)

@@ -1,0 +1,49 @@
+"""Task recognition with continuous HMMs and haptic-guidance setpoints (CHMM paper).
+
+Encoding (Section II-B to II-D): :func:`train_task` cuts demonstrations into primitive
+movements, resamples them equidistantly (:func:`resample_equidistant`, Algorithm 1), and trains
+one :class:`GaussianCHMM` per primitive (Baum-Welch via hmmlearn); :func:`gmr` regresses the
+setpoints over the pseudo-time; a :class:`TaskLibrary` stores tasks (JSON + NPZ).
+
+Run time (Section II-E, II-F): :class:`TaskRecognizer` is the search -> identify -> guidance
+state machine over the live stream (:class:`OnlineResampler`, :class:`WindowedForward`).
+"""
+
+from ._chmm import FitInfo, GaussianCHMM, fit_chmm, left_right_init, with_pseudo_time
+from ._forward import ModelBank, WindowedForward
+from ._gmr import gmr
+from ._library import FRAMES, PrimitiveModel, TaskLibrary, TaskLibraryError, TaskModel
+from ._online import RecognitionState, StateChange, TaskRecognizer, score_segment
+from ._resample import OnlineResampler, resample_equidistant, resample_to_count
+from ._segment_online import OnlineSegmenter, SegmentEvent
+from ._train import MovementSegment, default_segmenter, movement_segments, segment_features, train_task
+
+__all__ = [
+    "FRAMES",
+    "FitInfo",
+    "GaussianCHMM",
+    "ModelBank",
+    "MovementSegment",
+    "OnlineResampler",
+    "OnlineSegmenter",
+    "PrimitiveModel",
+    "RecognitionState",
+    "SegmentEvent",
+    "StateChange",
+    "TaskLibrary",
+    "TaskLibraryError",
+    "TaskModel",
+    "TaskRecognizer",
+    "WindowedForward",
+    "default_segmenter",
+    "fit_chmm",
+    "gmr",
+    "left_right_init",
+    "movement_segments",
+    "resample_equidistant",
+    "resample_to_count",
+    "score_segment",
+    "segment_features",
+    "train_task",
+    "with_pseudo_time",
+]

@@ -1,0 +1,342 @@
+"""Real-time task recognition and guidance engagement (CHMM paper, Sections II-E and II-F).
+
+The state machine has the paper's three states:
+
+1. ``search``: every finished velocity segment (resampled to the task's fixed point count) is
+   compared with the first primitive of every stored task by the Forward algorithm (eq. 8);
+   the best task is taken if its mean log-likelihood per point passes its threshold (eq. 9).
+2. ``identify``: the first primitive of task k was seen; while the next movement is under way
+   its resampled points are evaluated in windows of two (eq. 10) and, once the movement has
+   travelled ``engage_fraction`` of the primitive's length, the mean windowed log-likelihood
+   must pass the threshold (eq. 11) -- then guidance engages, mid-way through the 2nd primitive.
+   Another movement, or a failed test, returns to ``search``.
+3. ``guidance``: the guidance law pulls the active arm toward the GMR setpoints of the current
+   primitive; a primitive ends when its arm's movement ends near the end of its setpoints; the
+   end of the last primitive releases guidance (back to ``search``).
+
+For ``clustered`` tasks (free-form recordings without one primitive order) the machine
+accumulates evidence instead: each finished movement adds, per task, the best log-likelihood
+per point among that task's primitives of the same arm (plus the log of the primitive's share);
+the task is identified when its evidence leads every other task by ``evidence_margin``.
+
+Every change of state is kept in :attr:`TaskRecognizer.events` and logged (``logging`` INFO).
+"""
+
+from __future__ import annotations
+
+import enum
+import logging
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidInputError
+from ._forward import ModelBank, WindowedForward
+from ._library import TaskLibrary
+from ._resample import OnlineResampler, resample_to_count
+from ._segment_online import OnlineSegmenter
+
+__all__ = ["RecognitionState", "StateChange", "TaskRecognizer", "score_segment"]
+
+_log = logging.getLogger(__name__)
+
+
+class RecognitionState(str, enum.Enum):
+    SEARCH = "search"
+    IDENTIFY = "identify"
+    GUIDANCE = "guidance"
+
+
+@dataclass(frozen=True)
+class StateChange:
+    """One transition: time [s], old and new state, the task and primitive concerned, why."""
+
+    t_s: float
+    old: RecognitionState
+    new: RecognitionState
+    task: str | None
+    primitive: int | None
+    reason: str
+
+
+def score_segment(library: TaskLibrary, arm: str, points: np.ndarray, *, first_only: bool
+                  ) -> dict[str, tuple[float, int]]:
+    """Mean log-likelihood per point of one finished movement under each task's primitives.
+
+    Returns ``{task: (best score, primitive index)}`` over the task's primitives tied to ``arm``
+    (only the first primitive when ``first_only``); tasks without such a primitive are absent.
+    """
+    out: dict[str, tuple[float, int]] = {}
+    cache: dict[tuple[int, str], np.ndarray] = {}
+    for task in library:
+        cand = [0] if first_only else range(len(task.primitives))
+        best = (-math.inf, -1)
+        for i in cand:
+            p = task.primitives[i]
+            if p.arm != arm:
+                continue
+            key = (task.n_points, task.frame)
+            if key not in cache:
+                q = resample_to_count(points, task.n_points)
+                cache[key] = q - q[0] if task.frame == "relative" else q
+            q = cache[key]
+            s = p.position_chmm.loglik(q) / len(q)
+            if not first_only:
+                s += math.log(max(p.weight, 1e-12))
+            if s > best[0]:
+                best = (s, i)
+        if best[1] >= 0:
+            out[task.name] = best
+    return out
+
+
+class TaskRecognizer:
+    """Feed live positions tick by tick; get the recognition state and guidance forces.
+
+    Parameters
+    ----------
+    library : TaskLibrary
+    guidance : GuidanceLaw, optional
+        Per-tick guidance law (``reset(setpoints)``, ``tick(t, x, v, setpoints)``); without it
+        the recognizer only recognises.
+    min_speed_m_s, min_path_length_m, min_samples, smoothing_samples
+        Online velocity segmentation (same meaning as the ``velocity_threshold`` segmenter).
+    window : int
+        Window length of eq. (10) in resampled points.
+    engage_fraction : float
+        Share of the 2nd primitive's length travelled before guidance may engage.
+    end_progress : float
+        A guided primitive is finished when its arm stops beyond this share of its setpoints.
+    evidence_margin : float
+        Clustered tasks: lead (in summed log-likelihood per point) that identifies a task.
+    """
+
+    def __init__(self, library: TaskLibrary, guidance=None, *, min_speed_m_s: float = 0.01,
+                 min_path_length_m: float = 0.01, min_samples: int = 4, smoothing_samples: int = 1,
+                 window: int = 2, engage_fraction: float = 0.5, end_progress: float = 0.75,
+                 evidence_margin: float = 20.0) -> None:
+        if len(library) == 0:
+            raise InvalidInputError("library: has no tasks")
+        self.library = library
+        self.guidance = guidance
+        self.window = int(window)
+        self.engage_fraction = float(engage_fraction)
+        self.end_progress = float(end_progress)
+        self.evidence_margin = float(evidence_margin)
+        self._seg_args = (min_speed_m_s, min_path_length_m, min_samples, smoothing_samples)
+        # One bank of every primitive's position model (all tasks), in library order.
+        self._index: list[tuple[str, int]] = []
+        models = []
+        for task in library:
+            for i, p in enumerate(task.primitives):
+                self._index.append((task.name, i))
+                models.append(p.position_chmm)
+        self._bank_pos = {key: j for j, key in enumerate(self._index)}
+        self.bank = ModelBank(models)
+        radii = {t.radius_m for t in library}
+        frames = {t.frame for t in library}
+        if len(frames) > 1:
+            raise InvalidInputError(f"library: tasks mix frames {sorted(frames)}; use one frame")
+        self._relative = frames == {"relative"}
+        self.radius_m = min(radii)
+        self._setpoint_sets: dict[tuple[str, int], object] = {}
+        self.reset()
+
+    # -- state -------------------------------------------------------------------------------
+    def reset(self) -> None:
+        self.state = RecognitionState.SEARCH
+        self.task: str | None = None
+        self.primitive: int | None = None
+        self.events: list[StateChange] = []
+        self.identified_at_s: float | None = None
+        self.identified_task: str | None = None
+        self.evidence = {t.name: 0.0 for t in self.library}
+        self._seg: dict[str, OnlineSegmenter] = {}
+        self._res: dict[str, OnlineResampler] = {}
+        self._wf: dict[str, WindowedForward] = {}
+        self._buf: dict[str, list[np.ndarray]] = {}
+        self._start_pt: dict[str, np.ndarray] = {}
+        self._travel: dict[str, float] = {}
+        self._prev: dict[str, tuple[float, np.ndarray]] = {}
+        self._n: dict[str, int] = {}
+        self._progress = 0.0
+        self._t = 0.0
+
+    def _arm(self, arm: str) -> None:
+        if arm not in self._seg:
+            self._seg[arm] = OnlineSegmenter(*self._seg_args)
+            self._res[arm] = OnlineResampler(self.radius_m)
+            self._wf[arm] = WindowedForward(self.bank, self.window)
+            self._buf[arm] = []
+            self._n[arm] = 0
+
+    def _change(self, new: RecognitionState, reason: str, task: str | None = None,
+                primitive: int | None = None) -> None:
+        ev = StateChange(self._t, self.state, new, task, primitive, reason)
+        self.events.append(ev)
+        _log.info("t=%.3f s: %s -> %s (task %s, primitive %s): %s", self._t, self.state.value,
+                  new.value, task, primitive, reason)
+        self.state, self.task, self.primitive = new, task, primitive
+        if new is RecognitionState.GUIDANCE and self.guidance is not None:
+            self.guidance.reset(self._setpoints(task, primitive))
+
+    def _setpoints(self, task: str, i: int):
+        key = (task, i)
+        if key not in self._setpoint_sets:
+            from ..plugins import SetpointSet
+
+            p = self.library[task].primitives[i]
+            sp = np.asarray(p.setpoints)
+            vel = np.gradient(sp, axis=0) * (len(sp) - 1)  # d(setpoint)/d(pseudo-time)
+            self._setpoint_sets[key] = SetpointSet(sp, vel, np.asarray(p.setpoint_covariances))
+        return self._setpoint_sets[key]
+
+    # -- per tick ----------------------------------------------------------------------------
+    def step(self, t_s: float, positions: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+        """One tick: new samples of every arm -> state update -> guidance force per arm [N]."""
+        self._t = float(t_s)
+        forces: dict[str, np.ndarray] = {}
+        for arm, x in positions.items():
+            self._arm(arm)
+            x = np.asarray(x, dtype=float)
+            self._n[arm] += 1
+            for ev in self._seg[arm].push(t_s, x):
+                self._on_segment(arm, ev)
+            if self._seg[arm].moving:
+                self._on_moving(arm, x)
+            forces[arm] = self._force(arm, t_s, x)
+            self._prev[arm] = (t_s, x)
+        return forces
+
+    def window_scores(self, arm: str) -> dict[tuple[str, int], float]:
+        """Eq. (10) so far for the current movement of ``arm``: (task, primitive) -> mean
+        windowed log-likelihood (``-inf`` before the first complete window)."""
+        if arm not in self._wf:
+            return {}
+        m = self._wf[arm].mean_loglik()
+        return {key: float(m[j]) for j, key in enumerate(self._index)}
+
+    def finish(self) -> None:
+        """End of the stream: close open movements (may complete a task or an identification)."""
+        for arm, seg in self._seg.items():
+            for ev in seg.finish():
+                self._on_segment(arm, ev)
+
+    def _force(self, arm: str, t_s: float, x: np.ndarray) -> np.ndarray:
+        if self.state is not RecognitionState.GUIDANCE or self.guidance is None:
+            return np.zeros(3)
+        p = self.library[self.task].primitives[self.primitive]
+        if p.arm != arm:
+            return np.zeros(3)
+        sps = self._setpoints(self.task, self.primitive)
+        d = np.einsum("ij,ij->i", sps.positions - x, sps.positions - x)
+        self._progress = float(np.argmin(d)) / max(len(d) - 1, 1)
+        prev = self._prev.get(arm)
+        v = np.zeros(3) if prev is None or t_s <= prev[0] else (x - prev[1]) / (t_s - prev[0])
+        return self.guidance.tick(t_s, x, v, sps)
+
+    def _on_moving(self, arm: str, x: np.ndarray) -> None:
+        new = self._res[arm].push(x)
+        if len(new) == 0:
+            return
+        self._buf[arm].extend(new)
+        # Windowed evaluation (eq. 10) of the moving arm against every primitive of every task.
+        wf = self._wf[arm]
+        rel = self._relative
+        for q in new:
+            wf.push(q - self._start_pt[arm] if rel else q)
+        if self.state is not RecognitionState.IDENTIFY:
+            return
+        task = self.library[self.task]
+        nxt = task.primitives[self.primitive]
+        if nxt.arm != arm:
+            return
+        self._travel[arm] = self.radius_m * (len(self._buf[arm]) - 1)
+        if self._travel[arm] >= self.engage_fraction * nxt.length_m and wf.n_windows > 0:
+            j = self._bank_pos[(self.task, self.primitive)]
+            score = float(wf.mean_loglik()[j])
+            if score > nxt.window_threshold:
+                self._identified(task.name)
+                self._change(RecognitionState.GUIDANCE,
+                             f"windowed match of primitive {self.primitive} (mean log-lik {score:.2f} "
+                             f"> {nxt.window_threshold:.2f} over Q={wf.n_windows} windows)",
+                             task.name, self.primitive)
+            else:
+                self._change(RecognitionState.SEARCH,
+                             f"primitive {self.primitive} of {task.name!r} not matched (mean "
+                             f"windowed log-lik {score:.2f} <= {nxt.window_threshold:.2f})")
+
+    def _identified(self, task: str) -> None:
+        if self.identified_at_s is None:
+            self.identified_at_s, self.identified_task = self._t, task
+
+    def _on_segment(self, arm: str, ev) -> None:
+        if ev.kind == "start":
+            self._res[arm].reset()
+            self._wf[arm].reset()
+            self._buf[arm] = []
+            # The run starts at sample ev.start (one behind the input): that sample's position
+            # is the last one seen before this tick's.
+            start = self._prev.get(arm, (0.0, None))[1]
+            self._start_pt[arm] = start
+            if start is not None:
+                self._buf[arm].extend(self._res[arm].push(start))
+            return
+        if not ev.accepted:
+            if self.state is RecognitionState.IDENTIFY and self.library[self.task].primitives[self.primitive].arm == arm:
+                self._change(RecognitionState.SEARCH, "next movement too short to identify")
+            return
+        pts = np.asarray(self._buf[arm]) if self._buf[arm] else None
+        if self._res[arm].last_point is not None and len(self._buf[arm]) >= 2:
+            pts = np.asarray(self._buf[arm])
+        if pts is None or len(pts) < 2:
+            return
+        if self.state is RecognitionState.GUIDANCE:
+            task = self.library[self.task]
+            p = task.primitives[self.primitive]
+            if p.arm == arm and self._progress >= self.end_progress:
+                if self.primitive + 1 < len(task.primitives):
+                    self._change(RecognitionState.GUIDANCE, f"primitive {self.primitive} done",
+                                 task.name, self.primitive + 1)
+                    self._progress = 0.0
+                else:
+                    self._change(RecognitionState.SEARCH, f"task {task.name!r} completed: guidance released")
+            return
+        clustered = [t for t in self.library if t.structure == "clustered"]
+        if clustered:
+            self._accumulate(arm, pts)
+            return
+        if self.state is RecognitionState.IDENTIFY:
+            nxt = self.library[self.task].primitives[self.primitive]
+            reason = ("next movement ended before it could be identified" if nxt.arm == arm
+                      else f"a {arm} movement came before the expected {nxt.arm} primitive")
+            self._change(RecognitionState.SEARCH, reason)
+        self._search(arm, pts)
+
+    def _search(self, arm: str, pts: np.ndarray) -> None:
+        scores = score_segment(self.library, arm, pts, first_only=True)
+        if not scores:
+            return
+        best = max(scores, key=lambda k: scores[k][0])
+        s = scores[best][0]
+        first = self.library[best].primitives[0]
+        if s > first.full_threshold and len(self.library[best].primitives) > 1:
+            self._change(RecognitionState.IDENTIFY,
+                         f"movement matches primitive 0 of {best!r} (log-lik/point {s:.2f} > "
+                         f"{first.full_threshold:.2f})", best, 1)
+
+    def _accumulate(self, arm: str, pts: np.ndarray) -> None:
+        scores = score_segment(self.library, arm, pts, first_only=False)
+        for k, (s, _) in scores.items():
+            self.evidence[k] += s
+        ranked = sorted(self.evidence.items(), key=lambda kv: -kv[1])
+        lead = ranked[0][1] - (ranked[1][1] if len(ranked) > 1 else -math.inf)
+        if self.state is RecognitionState.SEARCH:
+            self._change(RecognitionState.IDENTIFY, f"evidence leader {ranked[0][0]!r}", ranked[0][0])
+        elif self.task != ranked[0][0]:
+            self._change(RecognitionState.IDENTIFY, f"evidence leader now {ranked[0][0]!r}", ranked[0][0])
+        if self.identified_at_s is None and lead >= self.evidence_margin:
+            self._identified(ranked[0][0])
+            _log.info("t=%.3f s: task %r identified (evidence lead %.1f)", self._t, ranked[0][0], lead)

@@ -1,0 +1,222 @@
+"""Encoding demonstrations into a task (CHMM paper, Sections II-A, II-B, II-D).
+
+Each demonstration is cut into primitive movements by the velocity/path-length threshold
+segmenter (per arm), the movements of both arms are put in time order, every movement is
+resampled equidistantly to a fixed number of points with the pseudo-time appended (eq. 3), and
+one three-state CHMM per primitive is trained by Baum-Welch on all demonstrations. GMR over
+the pseudo-time gives the setpoints; the thresholds of eqs. (9) and (11) come from the
+likelihoods of the training movements themselves.
+
+Two structures:
+
+- ``ordered`` (the paper's protocol): every demonstration shows the same sequence of
+  primitive movements; demonstrations whose sequence of arms differs from the most common one
+  are rejected (and listed in the task's ``info``).
+- ``clustered``: free-form recordings (e.g. JIGSAWS trials) whose velocity segments do not
+  repeat one sequence; the segments of each arm are grouped into ``n_clusters`` primitive
+  types by k-means on their resampled shapes, ordered by their mean time in the trial.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections import Counter
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..demonstration import ArmRecording, Demonstration
+from ..errors import InvalidInputError
+from ._chmm import GaussianCHMM, fit_chmm, with_pseudo_time
+from ._gmr import gmr
+from ._library import PrimitiveModel, TaskModel
+from ._resample import resample_to_count
+
+__all__ = ["MovementSegment", "movement_segments", "segment_features", "train_task",
+           "default_segmenter", "window_scores"]
+
+_log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class MovementSegment:
+    """One arm's velocity segment: samples ``[start, stop)``, its times and positions."""
+
+    arm: str
+    start: int
+    stop: int
+    t_start: float
+    t_end: float
+    points: np.ndarray  # (n, 3) raw positions [m]
+
+    @property
+    def length_m(self) -> float:
+        return float(np.linalg.norm(np.diff(self.points, axis=0), axis=1).sum())
+
+
+def default_segmenter(min_speed_m_s: float = 0.01, min_path_length_m: float = 0.01,
+                      smoothing_samples: int = 1):
+    """The built-in ``velocity_threshold`` segmenter through the plugin registry."""
+    from ..plugins import get
+
+    cls = get("segmenters", "velocity_threshold")
+    return cls(min_speed_m_s=min_speed_m_s, min_path_length_m=min_path_length_m,
+               min_samples=4, smoothing_samples=smoothing_samples)
+
+
+def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] | None = None
+                      ) -> list[MovementSegment]:
+    """Velocity segments of every arm of ``demo``, sorted by start time."""
+    seg = segmenter if segmenter is not None else default_segmenter()
+    names = list(arms) if arms is not None else demo.arm_names
+    out: list[MovementSegment] = []
+    for arm in names:
+        rec: ArmRecording = demo[arm]
+        for s in seg.segment(rec):
+            out.append(MovementSegment(arm, s.start, s.stop, s.t_start, s.t_end,
+                                       np.asarray(rec.position[s.start:s.stop], float)))
+    out.sort(key=lambda m: (m.t_start, m.arm))
+    return out
+
+
+def segment_features(points: np.ndarray, n_points: int, frame: str = "absolute") -> np.ndarray:
+    """Resampled observation (n_points, 4) of one movement: position (in ``frame``) + pseudo-time."""
+    q = resample_to_count(points, n_points)
+    if frame == "relative":
+        q = q - q[0]
+    return with_pseudo_time(q)
+
+
+def window_scores(model: GaussianCHMM, points: np.ndarray, window: int) -> float:
+    """Eq. (10) on a whole resampled movement: mean windowed log-likelihood of ``points``."""
+    n = len(points)
+    if n < window:
+        return float("-inf")
+    vals = [model.loglik(points[i:i + window], start="occupancy") for i in range(n - window + 1)]
+    return float(np.mean(vals))
+
+
+def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n_states: int,
+               n_setpoints: int, window: int, radius_m: float, frame: str, weight: float,
+               threshold_margin: float) -> PrimitiveModel:
+    model, info = fit_chmm(seqs, n_states)
+    pos = model.marginal((0, 1, 2))
+    per_point = [pos.loglik(s[:, :3]) / len(s) for s in seqs]
+    # Windowed scores on the live sampling: R-spaced points of each training movement.
+    from ._resample import resample_equidistant
+
+    win = []
+    for p in raw_points:
+        q = resample_equidistant(p, radius_m)
+        if frame == "relative":
+            q = q - q[0]
+        if len(q) >= window:
+            win.append(window_scores(pos, q, window))
+    if not win:
+        win = [window_scores(pos, s[:, :3], window) for s in seqs]
+    t = np.linspace(0.0, 1.0, n_setpoints)
+    sp, spc = gmr(model, t)
+    lengths = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in raw_points]
+    return PrimitiveModel(arm, model, sp, spc,
+                          full_threshold=float(min(per_point) - threshold_margin),
+                          window_threshold=float(min(win) - threshold_margin),
+                          length_m=float(np.mean(lengths)), weight=weight)
+
+
+def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure: str = "ordered",
+               segmenter=None, arms: Sequence[str] | None = None, n_states: int = 3,
+               n_points: int = 20, n_setpoints: int = 50, radius_m: float = 0.002,
+               window: int = 2, frame: str = "absolute", n_clusters: int = 6,
+               threshold_margin: float = 1.0, seed: int = 0) -> TaskModel:
+    """Encode a task from demonstrations (see the module docstring).
+
+    Parameters
+    ----------
+    name : str
+        Task name.
+    demonstrations : sequence of Demonstration
+    structure : {"ordered", "clustered"}
+    segmenter : Segmenter, optional
+        Default: ``velocity_threshold`` with 1 cm/s and 1 cm.
+    arms : sequence of str, optional
+        Arms to encode (default: all arms of the first demonstration).
+    n_states : int
+        States per primitive CHMM (three in the paper).
+    n_points : int
+        Equidistant points per movement.
+    n_setpoints : int
+        GMR setpoints per primitive.
+    radius_m : float
+        Online resampling spacing R [m] used for the windowed thresholds.
+    window : int
+        Window length (resampled points) of eq. (10).
+    frame : {"absolute", "relative"}
+    n_clusters : int
+        Primitive types per arm for ``clustered``.
+    threshold_margin : float
+        Subtracted from the lowest training log-likelihood (per point) to set eqs. (9), (11).
+    seed : int
+        k-means seed (``clustered``).
+
+    Raises
+    ------
+    InvalidInputError
+        No demonstrations, no movements, too few demonstrations with the common sequence.
+    """
+    if not demonstrations:
+        raise InvalidInputError("demonstrations: need at least one")
+    names = list(arms) if arms is not None else list(demonstrations[0].arm_names)
+    segs = [movement_segments(d, segmenter, names) for d in demonstrations]
+    demo_names = [str(d.metadata.get("trial", d.metadata.get("name", f"demo{i}")))
+                  for i, d in enumerate(demonstrations)]
+    if structure == "ordered":
+        sigs = [tuple(m.arm for m in s) for s in segs]
+        common, count = Counter(sigs).most_common(1)[0]
+        if not common:
+            raise InvalidInputError("demonstrations: no movement found by the segmenter")
+        rejected = [{"name": n, "reason": f"movement sequence {list(sg)} differs from {list(common)}"}
+                    for n, sg in zip(demo_names, sigs) if sg != common]
+        used = [s for s, sg in zip(segs, sigs) if sg == common]
+        if len(used) < 2:
+            raise InvalidInputError(
+                f"demonstrations: only {len(used)} share the movement sequence {list(common)}; need >= 2")
+        prims = []
+        for k, arm in enumerate(common):
+            raw = [s[k].points for s in used]
+            seqs = [segment_features(p, n_points, frame) for p in raw]
+            prims.append(_primitive(arm, seqs, raw, n_states, n_setpoints, window, radius_m, frame,
+                                    1.0 / len(common), threshold_margin))
+        info = {"demonstrations": [n for n, sg in zip(demo_names, sigs) if sg == common],
+                "rejected": rejected, "sequence": list(common)}
+        return TaskModel(name, tuple(prims), n_points, radius_m, frame, "ordered", info)
+    if structure != "clustered":
+        raise InvalidInputError(f"structure: expected 'ordered' or 'clustered', got {structure!r}")
+    from scipy.cluster.vq import kmeans2
+
+    prims_t: list[tuple[float, PrimitiveModel]] = []
+    total = sum(len(s) for s in segs)
+    if total == 0:
+        raise InvalidInputError("demonstrations: no movement found by the segmenter")
+    for arm in names:
+        items = [(m, d.duration) for s, d in zip(segs, demonstrations) for m in s if m.arm == arm]
+        if len(items) < n_states * 2:
+            continue
+        feats = [segment_features(m.points, n_points, frame) for m, _ in items]
+        F = np.array([f[:, :3].ravel() for f in feats])
+        k = min(n_clusters, len(items) // 3)
+        _, labels = kmeans2(F, k, minit="++", seed=seed)
+        for c in range(k):
+            idx = np.flatnonzero(labels == c)
+            if len(idx) < 3:
+                continue
+            when = float(np.mean([items[i][0].t_start / max(items[i][1], 1e-9) for i in idx]))
+            prim = _primitive(arm, [feats[i] for i in idx], [items[i][0].points for i in idx],
+                              n_states, n_setpoints, window, radius_m, frame, len(idx) / total,
+                              threshold_margin)
+            prims_t.append((when, prim))
+    if not prims_t:
+        raise InvalidInputError("demonstrations: too few movements to form a primitive cluster")
+    prims_t.sort(key=lambda x: x[0])
+    info = {"demonstrations": demo_names, "rejected": [], "n_movements": total}
+    return TaskModel(name, tuple(p for _, p in prims_t), n_points, radius_m, frame, "clustered", info)

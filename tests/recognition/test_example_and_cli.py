@@ -1,0 +1,50 @@
+"""examples/haptic_guidance.py runs; the recognize CLI trains, classifies and fails cleanly."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+import subprocess
+import sys
+
+import numpy as np
+
+from skilltransfer.cli import main
+from skilltransfer.io import save_demonstration
+from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS, demonstrate
+
+EXAMPLE = pathlib.Path(__file__).resolve().parents[2] / "examples" / "haptic_guidance.py"
+
+
+def test_haptic_guidance_example_runs(tmp_path):
+    out = subprocess.run([sys.executable, str(EXAMPLE), str(tmp_path)], capture_output=True,
+                         text=True, check=True)
+    assert "search -> identify" in out.stdout and "identify -> guidance" in out.stdout
+    assert "guidance released" in out.stdout
+    assert (tmp_path / "library.json").is_file() and (tmp_path / "library.npz").is_file()
+
+
+def test_recognize_cli_train_and_classify(tmp_path, capsys):
+    rng = np.random.default_rng(8)
+    files = {}
+    for task in STUDY_TASKS:
+        files[task] = []
+        for i in range(5):
+            p = tmp_path / f"{task}_{i}.npz"
+            save_demonstration(demonstrate(STUDY_TASKS[task], rng=rng), p)
+            files[task].append(str(p))
+    lib = str(tmp_path / "lib")
+    for task, fs in files.items():
+        assert main(["recognize", "train", "--task", task, *fs[:4], "--out", lib,
+                     "--frame", "absolute"]) == 0
+    capsys.readouterr()
+    assert main(["recognize", "classify", lib, files["peg_transfer"][4], "--json", "--online"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert res["task"] == "peg_transfer" and set(res["loglik"]) == set(STUDY_TASKS)
+    assert res["identified_at_s"] is not None and res["identified_at_s"] > 0
+    # Bad input: one line naming the file, exit code 2.
+    bad = tmp_path / "bad.txt"
+    bad.write_text("1 2 3\n")
+    assert main(["recognize", "classify", lib, str(bad), "--json"]) == 2
+    err = capsys.readouterr().err
+    assert "bad.txt" in err and len(err.strip().splitlines()) == 1
