@@ -20,7 +20,7 @@ import numpy as np
 
 from skilltransfer._atomic import atomic_write_text
 from skilltransfer.datasets import lasa
-from skilltransfer.plugins import get_registry
+from skilltransfer.plugins import SetpointSet, get_registry
 
 
 def main() -> dict:
@@ -38,17 +38,19 @@ def main() -> dict:
 
     # Setpoints: the mean of the demonstrations, lifted to 3-D (z = 0).
     mean_xy = np.mean([d["hand"].position for d in demos], axis=0)
-    setpoints = np.column_stack([mean_xy, np.zeros(len(mean_xy))])
+    setpoints = SetpointSet(np.column_stack([mean_xy, np.zeros(len(mean_xy))]))
 
     # A unit-mass tool with damping 10 N·s/m, starting 5 mm off the path, integrated at 1 kHz.
-    x = setpoints[0] + [0.0, 0.005, 0.0]
+    # One guidance tick per control tick; the law indexes the setpoint set once, on reset.
+    x = setpoints.positions[0] + [0.0, 0.005, 0.0]
     v = np.zeros(3)
     errors = []
-    for _ in range(2000):
-        f = guidance.force(x, setpoints) - 10.0 * v
+    guidance.reset(setpoints)
+    for k in range(2000):
+        f = guidance.tick(k * 1e-3, x, v, setpoints) - 10.0 * v
         v += 1e-3 * f
         x += 1e-3 * v
-        errors.append(np.min(np.linalg.norm(setpoints - x, axis=1)))
+        errors.append(np.min(np.linalg.norm(setpoints.positions - x, axis=1)))
     result = {"shape": args.shape, "segments_per_demo": segments,
               "initial_error_m": float(errors[0]), "final_error_m": float(errors[-1])}
     args.out.mkdir(parents=True, exist_ok=True)

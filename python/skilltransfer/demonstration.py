@@ -2,9 +2,16 @@
 
 A :class:`Demonstration` holds :class:`ArmRecording` objects keyed by arm name (``left``,
 ``right``, ``assistant``, ...). Each arm has a pose clock (``time`` [s]) with tip positions
-[m] (3-D, or 2-D for planar demonstrations) and optional orientations; force/torque [N, N·m]
-and gripper streams may run on clocks of their own (pose at 50 Hz, force at 1 kHz) and can be
-brought onto one clock with :meth:`ArmRecording.synchronised` (HEXA paper, eq. 6).
+[m] (3-D, or 2-D for planar demonstrations) and optional orientations; force/torque [N, N·m],
+gripper, joint-space and actuation streams may run on clocks of their own (pose at 50 Hz, force at
+1 kHz) and can be brought onto one clock with :meth:`ArmRecording.synchronised` (HEXA paper,
+eq. 6). A demonstration also carries interval label tracks (:mod:`skilltransfer.labels`, e.g. the
+JIGSAWS gestures) and named frames (4x4 rigid transforms: organ, worktable, task frame).
+
+Frames and units: positions and orientations are the tip in the arm's base frame (R_base_tip);
+forces and torques are those the tool exerts on the environment, expressed in the same base
+frame and, for torques, about the tool tip. Named frames ``T_base_<name>`` are expressed in that
+base frame too, so every stream of one demonstration shares one frame.
 
 Everything is validated at construction; errors name the arm and the field. Objects are
 immutable (arrays are made read-only) so a stored demonstration cannot be corrupted by a
@@ -18,10 +25,19 @@ from typing import Any, Iterator, Literal, Mapping
 
 import numpy as np
 
-from ._validation import check_array, check_time
 from .errors import InvalidInputError
+from .labels import LabelTrack
+from .validation import check_array, check_time
 
-__all__ = ["ArmRecording", "Demonstration", "METADATA_KEYS", "SKILL_LEVELS"]
+__all__ = [
+    "ArmRecording",
+    "Demonstration",
+    "JointStream",
+    "JOINT_UNITS",
+    "METADATA_KEYS",
+    "SKILL_LEVELS",
+    "check_frame",
+]
 
 #: Metadata keys with a documented meaning; others are allowed and kept as given.
 METADATA_KEYS = ("task", "operator", "skill_level", "source", "trial")
@@ -35,6 +51,12 @@ MAX_ABS_POSITION_M = 10.0
 MAX_ABS_FORCE_N = 1000.0
 MAX_ABS_GRIPPER_ANGLE_RAD = 2 * np.pi
 ORTHONORMAL_TOL = 1e-3
+#: Units a joint or actuator value may have: revolute joints, crank and motor angles in radians,
+#: prismatic joints and tendon lengths in metres.
+JOINT_UNITS = ("rad", "m")
+# Joint bounds with the same purpose: no revolute joint turns more than a few dozen turns in a
+# recording (a motor drum may), no prismatic joint or tendon is longer than 10 m.
+MAX_ABS_JOINT = {"rad": 200 * np.pi, "m": MAX_ABS_POSITION_M}
 
 
 def _readonly(a: np.ndarray | None) -> np.ndarray | None:
@@ -44,6 +66,82 @@ def _readonly(a: np.ndarray | None) -> np.ndarray | None:
         a = np.array(a, copy=True)
         a.setflags(write=False)
     return a
+
+
+@dataclass(frozen=True, eq=False)
+class JointStream:
+    """Joint-space or actuation values of one arm: named joints with units.
+
+    Parameters
+    ----------
+    values : ndarray, shape (k, q)
+        One row per sample, one column per joint.
+    names : sequence of str, length q
+        Joint names, unique (``theta1``..``theta6`` for the HEXA cranks, ``l1``..``l6`` for the
+        soft arm's tendons).
+    units : sequence of str, length q
+        ``"rad"`` or ``"m"`` per joint (:data:`JOINT_UNITS`).
+    time : ndarray, shape (k,), optional
+        Clock of the stream [s]; ``None`` means the arm's pose clock.
+    name : str
+        Field name for error messages (set by :class:`ArmRecording`).
+    """
+
+    values: np.ndarray
+    names: tuple[str, ...]
+    units: tuple[str, ...]
+    time: np.ndarray | None = None
+    name: str = "joints"
+
+    def __post_init__(self) -> None:
+        f = self.name
+        v = check_array(self.values, f"{f}.values", ndim=2)
+        q = v.shape[1]
+        names = (self.names,) if isinstance(self.names, str) else tuple(self.names)
+        units = (self.units,) if isinstance(self.units, str) else tuple(self.units)
+        if len(names) != q:
+            raise InvalidInputError(f"{f}.names: {len(names)} names for {q} columns")
+        if len(units) != q:
+            raise InvalidInputError(f"{f}.units: {len(units)} units for {q} columns")
+        for i, n in enumerate(names):
+            if not isinstance(n, str) or not n:
+                raise InvalidInputError(f"{f}.names[{i}]: must be a non-empty string, got {n!r}")
+        if len(set(names)) != q:
+            dup = sorted({n for n in names if names.count(n) > 1})
+            raise InvalidInputError(f"{f}.names: duplicate joint names {dup}")
+        for i, u in enumerate(units):
+            if u not in JOINT_UNITS:
+                raise InvalidInputError(f"{f}.units[{i}] ({names[i]}): expected one of {JOINT_UNITS}, got {u!r}")
+            col = v[:, i]
+            if col.size and np.max(np.abs(col)) > MAX_ABS_JOINT[u]:
+                raise InvalidInputError(
+                    f"{f}.values[:, {i}] ({names[i]}): |value| up to {np.max(np.abs(col)):.3g} {u} "
+                    f"exceeds {MAX_ABS_JOINT[u]:.3g} {u}; check the unit (degrees or millimetres given?)")
+        object.__setattr__(self, "values", _readonly(v))
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "units", units)
+        if self.time is not None:
+            t = check_time(self.time, f"{f}.time", min_samples=1)
+            if t.shape[0] != v.shape[0]:
+                raise InvalidInputError(f"{f}.values: has {v.shape[0]} samples but {f}.time has {t.shape[0]}")
+            object.__setattr__(self, "time", _readonly(t))
+
+    @property
+    def n_joints(self) -> int:
+        return int(self.values.shape[1])
+
+    def column(self, joint: str) -> np.ndarray:
+        """Values of one joint, shape (k,)."""
+        try:
+            return self.values[:, self.names.index(joint)]
+        except ValueError:
+            raise InvalidInputError(f"{self.name}: no joint {joint!r}; joints are {list(self.names)}") from None
+
+    def with_values(self, values: np.ndarray, time: np.ndarray | None) -> "JointStream":
+        return JointStream(values, self.names, self.units, time, self.name)
+
+    def __repr__(self) -> str:
+        return f"JointStream({self.name}, joints={list(self.names)}, n={self.values.shape[0]})"
 
 
 @dataclass(frozen=True, eq=False)
@@ -68,6 +166,12 @@ class ArmRecording:
         Open/closed state, on ``gripper_time``.
     gripper_time : ndarray, shape (k,), optional
         Clock of the gripper streams [s].
+    joints : JointStream, optional
+        Joint states (the PSM's or the Raven's joints, the HEXA's crank angles θ), on their own
+        clock or the pose clock.
+    actuation : JointStream, optional
+        What drives the arm when it is not its joints (the soft arm's tendon lengths or motor
+        angles), on their own clock or the pose clock.
     name : str
         The arm's name, used in error messages.
 
@@ -86,6 +190,8 @@ class ArmRecording:
     gripper_angle: np.ndarray | None = None
     gripper_closed: np.ndarray | None = None
     gripper_time: np.ndarray | None = None
+    joints: JointStream | None = None
+    actuation: JointStream | None = None
     name: str = "arm"
 
     def __post_init__(self) -> None:
@@ -163,6 +269,17 @@ class ArmRecording:
                 raise InvalidInputError(f"{f}.gripper_closed: expected 1-D, got shape {gc.shape}")
             self._check_length(gc, k, "gripper_closed", clock)
             set_("gripper_closed", gc)
+        for key in ("joints", "actuation"):
+            js = getattr(self, key)
+            if js is None:
+                continue
+            if not isinstance(js, JointStream):
+                raise InvalidInputError(f"{f}.{key}: expected JointStream, got {type(js).__name__}")
+            if js.name != f"{f}.{key}":
+                js = JointStream(js.values, js.names, js.units, js.time, f"{f}.{key}")
+            if js.time is None:
+                self._check_length(js.values, n, f"{key}.values", "time")
+            object.__setattr__(self, key, js)
 
     def _check_length(self, arr: np.ndarray, n: int, key: str, clock: str) -> None:
         if arr.shape[0] != n:
@@ -194,7 +311,8 @@ class ArmRecording:
     @property
     def streams(self) -> tuple[str, ...]:
         """Names of the optional streams that are present."""
-        names = ("orientation", "force", "torque", "gripper_angle", "gripper_closed")
+        names = ("orientation", "force", "torque", "gripper_angle", "gripper_closed", "joints",
+                 "actuation")
         return tuple(k for k in names if getattr(self, k) is not None)
 
     def velocity(self) -> np.ndarray:
@@ -212,18 +330,18 @@ class ArmRecording:
     # -- clocks -------------------------------------------------------------------------------
     def synchronised(
         self,
-        clock: Literal["pose", "force", "gripper"] | np.ndarray = "pose",
+        clock: Literal["pose", "force", "gripper", "joints", "actuation"] | np.ndarray = "pose",
         method: Literal["interp", "pair"] = "interp",
     ) -> "ArmRecording":
         """All streams on one clock.
 
         Parameters
         ----------
-        clock : {"pose", "force", "gripper"} or ndarray
+        clock : {"pose", "force", "gripper", "joints", "actuation"} or ndarray
             The clock to put every stream on; an array gives new time stamps [s].
         method : {"interp", "pair"}
             ``interp`` resamples each stream linearly (rotations by nearest sample, gripper
-            state by previous sample). ``pair`` is eq. (6) of the HEXA paper: samples are paired
+            state by previous sample; joint and actuation streams linearly). ``pair`` is eq. (6) of the HEXA paper: samples are paired
             by index, N_i = [p_i, F_i], i = 1..min(m, n), on the pose clock.
 
         Returns
@@ -237,20 +355,27 @@ class ArmRecording:
                 lengths.append(self.force_time.shape[0])
             if self.gripper_time is not None:
                 lengths.append(self.gripper_time.shape[0])
+            for js in (self.joints, self.actuation):
+                if js is not None and js.time is not None:
+                    lengths.append(js.values.shape[0])
             k = min(lengths)
             cut = lambda a: None if a is None else a[:k]  # noqa: E731
+            cutj = lambda js: None if js is None else js.with_values(js.values[:k], None)  # noqa: E731
             return ArmRecording(
                 time=self.time[:k], position=self.position[:k], orientation=cut(self.orientation),
                 force=cut(self.force), torque=cut(self.torque),
                 gripper_angle=cut(self.gripper_angle), gripper_closed=cut(self.gripper_closed),
-                name=self.name,
+                joints=cutj(self.joints), actuation=cutj(self.actuation), name=self.name,
             )
         if method != "interp":
             raise InvalidInputError(f"method: expected 'interp' or 'pair', got {method!r}")
         if isinstance(clock, str):
-            table = {"pose": self.time, "force": self.force_time, "gripper": self.gripper_time}
+            table = {"pose": self.time, "force": self.force_time, "gripper": self.gripper_time,
+                     "joints": None if self.joints is None else self.joints.time,
+                     "actuation": None if self.actuation is None else self.actuation.time}
             if clock not in table:
-                raise InvalidInputError(f"clock: expected pose, force, gripper or an array, got {clock!r}")
+                raise InvalidInputError(
+                    f"clock: expected pose, force, gripper, joints, actuation or an array, got {clock!r}")
             t_new = table[clock] if table[clock] is not None else self.time
         else:
             t_new = check_time(clock, "clock", min_samples=2)
@@ -266,8 +391,16 @@ class ArmRecording:
             gripper_closed=None
             if self.gripper_closed is None
             else self.gripper_closed[_previous(t_new, gt)],
+            joints=self._joints_on(self.joints, t_new),
+            actuation=self._joints_on(self.actuation, t_new),
             name=self.name,
         )
+
+    def _joints_on(self, js: JointStream | None, t_new: np.ndarray) -> JointStream | None:
+        if js is None:
+            return None
+        t = js.time if js.time is not None else self.time
+        return js.with_values(_interp(t_new, t, js.values), None)
 
     def sliced(self, t_start: float, t_end: float) -> "ArmRecording":
         """The part of the recording with t_start <= t <= t_end on every clock."""
@@ -288,17 +421,39 @@ class ArmRecording:
             m = (self.time >= t_start) & (self.time <= t_end)
             ga = None if self.gripper_angle is None else self.gripper_angle[m]
             gc = None if self.gripper_closed is None else self.gripper_closed[m]
+        def cut_joints(js: JointStream | None) -> JointStream | None:
+            if js is None:
+                return None
+            tj = js.time if js.time is not None else self.time
+            m = (tj >= t_start) & (tj <= t_end)
+            return js.with_values(js.values[m], None if js.time is None else js.time[m])
+
         return ArmRecording(time=t, position=p, orientation=R, force=fo, torque=to, force_time=ft,
-                            gripper_angle=ga, gripper_closed=gc, gripper_time=gt, name=self.name)
+                            gripper_angle=ga, gripper_closed=gc, gripper_time=gt,
+                            joints=cut_joints(self.joints), actuation=cut_joints(self.actuation),
+                            name=self.name)
 
     def arrays(self) -> dict[str, np.ndarray]:
-        """The streams that are present, by field name (for storage)."""
+        """The array streams that are present, by field name (for storage).
+
+        Joint and actuation streams appear as ``joints.values`` / ``joints.time`` (their names
+        and units are in :meth:`joint_specs`).
+        """
         out = {}
         for fl in fields(self):
             v = getattr(self, fl.name)
             if isinstance(v, np.ndarray):
                 out[fl.name] = v
+            elif isinstance(v, JointStream):
+                out[f"{fl.name}.values"] = v.values
+                if v.time is not None:
+                    out[f"{fl.name}.time"] = v.time
         return out
+
+    def joint_specs(self) -> dict[str, dict[str, list[str]]]:
+        """Names and units of the joint and actuation streams (for storage)."""
+        return {k: {"names": list(js.names), "units": list(js.units)}
+                for k in ("joints", "actuation") if (js := getattr(self, k)) is not None}
 
     def __repr__(self) -> str:
         return (f"ArmRecording(name={self.name!r}, n={self.n_samples}, dim={self.dim}, "
@@ -331,15 +486,25 @@ class Demonstration:
     metadata : mapping, optional
         JSON-serialisable metadata; documented keys are ``task``, ``operator``,
         ``skill_level`` (``E``, ``I`` or ``N``), ``source`` and ``trial``.
+    labels : mapping of str to LabelTrack, optional
+        Interval label tracks (``"gestures"`` for JIGSAWS transcriptions, a segmenter's or a
+        recogniser's output under a name of its own); each must lie inside the recording's time
+        span (a tolerance of one pose sample at either end).
+    frames : mapping of str to ndarray (4, 4), optional
+        Named rigid frames of the scene (``organ``, ``worktable``, ``task``) as transforms
+        ``T_base_<name>`` in metres: proper rotation (orthonormal, det +1), bottom row (0, 0, 0, 1).
 
     Raises
     ------
     InvalidInputError
-        On no arms, a bad arm name or metadata that is not JSON-serialisable.
+        On no arms, a bad arm name, metadata that is not JSON-serialisable, a label track outside
+        the recording or a frame that is no rigid transform.
     """
 
     arms: Mapping[str, ArmRecording]
     metadata: Mapping[str, Any] = field(default_factory=dict)
+    labels: Mapping[str, LabelTrack] = field(default_factory=dict)
+    frames: Mapping[str, np.ndarray] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not isinstance(self.arms, Mapping) or not self.arms:
@@ -363,6 +528,32 @@ class Demonstration:
         if lvl is not None and lvl not in SKILL_LEVELS:
             raise InvalidInputError(f"metadata.skill_level: expected one of {SKILL_LEVELS}, got {lvl!r}")
         object.__setattr__(self, "metadata", meta)
+        object.__setattr__(self, "labels", self._checked_labels(self.labels))
+        object.__setattr__(self, "frames", {k: check_frame(v, f"frames[{k!r}]")
+                                            for k, v in _mapping(self.frames, "frames").items()})
+
+    def _checked_labels(self, labels: Mapping[str, LabelTrack]) -> dict[str, LabelTrack]:
+        out: dict[str, LabelTrack] = {}
+        t0 = min(a.time[0] for a in self.arms.values())
+        t1 = max(a.time[-1] for a in self.arms.values())
+        dt = max(1.0 / a.sample_rate if a.n_samples > 1 else 0.0 for a in self.arms.values())
+        tol = dt + 1e-9
+        for key, track in _mapping(labels, "labels").items():
+            if not isinstance(key, str) or not key:
+                raise InvalidInputError(f"labels: track names must be non-empty strings, got {key!r}")
+            if not isinstance(track, LabelTrack):
+                raise InvalidInputError(f"labels[{key!r}]: expected LabelTrack, got {type(track).__name__}")
+            if track.name != key:
+                track = track.renamed(key)
+            if len(track):
+                lo, hi = track.span  # type: ignore[misc]
+                if lo < t0 - tol or hi > t1 + tol:
+                    i = int(np.argmax((track.start < t0 - tol) | (track.end > t1 + tol)))
+                    raise InvalidInputError(
+                        f"labels[{key!r}][{i}] ({track.labels[i]}, {track.start[i]:.3f}-{track.end[i]:.3f} s) "
+                        f"lies outside the recording ({t0:.3f}-{t1:.3f} s)")
+            out[key] = track
+        return out
 
     def __getitem__(self, arm: str) -> ArmRecording:
         try:
@@ -386,7 +577,62 @@ class Demonstration:
 
     def with_metadata(self, **items: Any) -> "Demonstration":
         """A copy with metadata entries added or replaced."""
-        return Demonstration(self.arms, {**self.metadata, **items})
+        return Demonstration(self.arms, {**self.metadata, **items}, self.labels, self.frames)
+
+    def with_labels(self, **tracks: LabelTrack) -> "Demonstration":
+        """A copy with label tracks added or replaced (``demo.with_labels(segments=track)``)."""
+        return Demonstration(self.arms, self.metadata, {**self.labels, **tracks}, self.frames)
+
+    def with_frames(self, **frames: np.ndarray) -> "Demonstration":
+        """A copy with named frames added or replaced (``demo.with_frames(organ=T)``)."""
+        return Demonstration(self.arms, self.metadata, self.labels, {**self.frames, **frames})
+
+    def with_arms(self, arms: Mapping[str, ArmRecording]) -> "Demonstration":
+        """A copy with other arm recordings (labels and frames kept; they are re-validated)."""
+        return Demonstration(arms, self.metadata, self.labels, self.frames)
+
+    def frame(self, name: str) -> np.ndarray:
+        """The named frame ``T_base_<name>`` (4, 4)."""
+        try:
+            return self.frames[name]
+        except KeyError:
+            raise InvalidInputError(f"frame {name!r} not in demonstration; frames are {sorted(self.frames)}") from None
 
     def __repr__(self) -> str:
-        return f"Demonstration(arms={self.arm_names}, duration={self.duration:.3f} s, metadata={self.metadata})"
+        extra = ""
+        if self.labels:
+            extra += f", labels={sorted(self.labels)}"
+        if self.frames:
+            extra += f", frames={sorted(self.frames)}"
+        return (f"Demonstration(arms={self.arm_names}, duration={self.duration:.3f} s{extra}, "
+                f"metadata={self.metadata})")
+
+
+def _mapping(value: Any, name: str) -> Mapping:
+    if not isinstance(value, Mapping):
+        raise InvalidInputError(f"{name}: expected a mapping of name to value, got {type(value).__name__}")
+    return value
+
+
+def check_frame(T: Any, name: str = "frame") -> np.ndarray:
+    """A validated, read-only rigid transform (4, 4) in metres.
+
+    Raises
+    ------
+    InvalidInputError
+        Not 4x4, not finite, bottom row not (0, 0, 0, 1), rotation not orthonormal with det +1,
+        or a translation beyond the unit-sanity bound (millimetres given?).
+    """
+    M = check_array(T, name, shape=(4, 4))
+    if not np.allclose(M[3], [0.0, 0.0, 0.0, 1.0], atol=1e-9):
+        raise InvalidInputError(f"{name}: bottom row must be (0, 0, 0, 1), got {M[3].tolist()}")
+    R = M[:3, :3]
+    err = float(np.abs(R.T @ R - np.eye(3)).max())
+    if err > ORTHONORMAL_TOL or np.linalg.det(R) < 0:
+        raise InvalidInputError(
+            f"{name}: rotation part is not a rotation (|R^T R - I| = {err:.2e}, det = {np.linalg.det(R):.3f})")
+    if np.max(np.abs(M[:3, 3])) > MAX_ABS_POSITION_M:
+        raise InvalidInputError(
+            f"{name}: translation up to {np.max(np.abs(M[:3, 3])):.3g} m exceeds {MAX_ABS_POSITION_M} m; "
+            "frames must be in metres (millimetres given?)")
+    return _readonly(M)  # type: ignore[return-value]

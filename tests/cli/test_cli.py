@@ -9,12 +9,13 @@ import pytest
 
 from skilltransfer import io
 from skilltransfer.cli import main
+from skilltransfer.plugins import KINDS
 
 
 def test_plugins_json_lists_every_kind(capsys):
     assert main(["plugins", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data) == {"tasklets", "segmenters", "guidance"}
+    assert set(data) == set(KINDS) and {"tasklets", "segmenters", "guidance"} <= set(data)
     assert "linear" in data["tasklets"] and "velocity_threshold" in data["segmenters"]
     assert "proportional" in data["guidance"]
 

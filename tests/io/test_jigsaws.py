@@ -17,7 +17,10 @@ def test_trial_with_transcription_and_meta(jigsaws, tmp_path):
     np.testing.assert_allclose(demo["right"].gripper_angle, rows[:, 57 + 18], rtol=1e-6)
     np.testing.assert_allclose(left.orientation.reshape(-1, 9), rows[:, 41:50], atol=1e-6)
     assert left.sample_rate == pytest.approx(30.0)
-    assert demo.metadata["gestures"] == [[1, 30, "G1"], [31, 60, "G12"], [61, 90, "G13"]]
+    g = demo.labels["gestures"]  # frames 1..30 cover [0, 1) s at 30 Hz; gestures touch
+    assert g.labels == ("G1", "G12", "G13") and "gestures" not in demo.metadata
+    np.testing.assert_allclose(g.start, [0.0, 1.0, 2.0], atol=1e-15)
+    np.testing.assert_allclose(g.end, [1.0, 2.0, 3.0], atol=1e-15)
     assert demo.metadata["skill_level"] == "E" and demo.metadata["grs_total"] == 25
     assert demo.metadata["grs_elements"] == [4, 5, 4, 4, 4, 4]
     assert demo.metadata["task"] == "Knot_Tying"
@@ -36,7 +39,8 @@ def test_kinematics_alone_outside_dataset_layout(jigsaws, tmp_path):
     p = tmp_path / "trial.txt"
     np.savetxt(p, jigsaws.kinematics_rows(10))
     demo = io.load_demonstration(p)
-    assert "gestures" not in demo.metadata and demo["left"].n_samples == 10
+    assert not demo.labels and "gestures" not in demo.metadata
+    assert demo["left"].n_samples == 10
 
 
 @pytest.mark.parametrize(

@@ -8,7 +8,7 @@ import pytest
 
 from skilltransfer import ArmRecording
 from skilltransfer.errors import InvalidInputError
-from skilltransfer.plugins import Registry
+from skilltransfer.plugins import Registry, SetpointSet
 
 REG = Registry()
 
@@ -79,6 +79,27 @@ def test_proportional_guidance_closed_form_and_saturation():
     np.testing.assert_allclose(far[1], 0.0, atol=1e-12)
     with pytest.raises(InvalidInputError, match="setpoints"):
         law.force(np.zeros(3), np.zeros((0, 3)))
+
+
+def test_proportional_guidance_per_tick_matches_batch_and_indexes_once():
+    """The per-tick interface gives the batch result and builds its k-d tree once per set."""
+    law = REG.create("guidance", "proportional", stiffness_n_m=150.0, max_force_n=1.5)
+    rng = np.random.default_rng(3)
+    sp = SetpointSet(rng.normal(0, 0.02, (200, 3)))
+    x = rng.normal(0, 0.03, (50, 3))
+    batch = law.force(x, sp)
+    law.reset(sp)
+    ticks = np.array([law.tick(0.001 * k, xi, np.zeros(3), sp) for k, xi in enumerate(x)])
+    np.testing.assert_allclose(ticks, batch, atol=1e-15)
+    # Independent reference: brute-force nearest setpoint, then the saturated spring.
+    near = sp.positions[np.argmin(((x[:, None] - sp.positions[None]) ** 2).sum(-1), axis=1)]
+    ref = 150.0 * (near - x)
+    ref *= np.minimum(1.0, 1.5 / np.linalg.norm(ref, axis=1))[:, None]
+    np.testing.assert_allclose(ticks, ref, atol=1e-12)
+    assert np.linalg.norm(ticks, axis=1).max() <= 1.5 + 1e-12
+    assert law.index_builds == 1
+    law.tick(0.0, x[0], np.zeros(3), SetpointSet(sp.positions[:10]))  # a new set: one more index
+    assert law.index_builds == 2
 
 
 def test_example_arc_tasklet_recovers_circle():

@@ -27,8 +27,8 @@ def trials(tmp_path_factory):
 
 def _gesture_spans(demo):
     spans = {}
-    for a, b, g in demo.metadata["gestures"]:
-        spans.setdefault(g, ((a - 1) / 30.0, (b - 1) / 30.0))  # first throw
+    for iv in demo.labels["gestures"]:
+        spans.setdefault(iv.label, (iv.start, iv.end))  # first throw
     return spans
 
 

@@ -128,7 +128,7 @@ def test_loader_round_trip_and_meta(trials):
         demo = load_jigsaws_trial(paths["kinematics"], include_master=True)
         assert set(demo.arm_names) == {"left", "right", "master_left", "master_right"}
         assert demo.metadata["skill_level"] == skill
-        assert [g[2] for g in demo.metadata["gestures"]] == SEQUENCE
+        assert list(demo.labels["gestures"].labels) == SEQUENCE
         assert demo["left"].sample_rate == pytest.approx(RATE)
         assert demo.metadata["rotation_correction_max"] < 1e-6
     meta = load_jigsaws_meta(root / "meta_file_Knot_Tying.txt")

@@ -33,8 +33,14 @@ def summarise(path: str) -> dict:
             entry["force_rate_hz"] = round(float(1 / np.median(np.diff(a.force_time))), 3) if len(a.force_time) > 1 else None
         if a.gripper_time is not None:
             entry["gripper_rate_hz"] = round(float(1 / np.median(np.diff(a.gripper_time))), 3) if len(a.gripper_time) > 1 else None
+        for key in ("joints", "actuation"):
+            js = getattr(a, key)
+            if js is not None:
+                entry[key] = {"names": list(js.names), "units": list(js.units)}
         arms[name] = entry
-    return {"path": str(path), "arms": arms, "duration_s": round(demo.duration, 6), "metadata": demo.metadata}
+    labels = {k: {"intervals": len(tr), "labels": sorted(set(tr.labels))} for k, tr in demo.labels.items()}
+    return {"path": str(path), "arms": arms, "duration_s": round(demo.duration, 6), "metadata": demo.metadata,
+            "labels": labels, "frames": {k: T.tolist() for k, T in demo.frames.items()}}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -44,10 +50,11 @@ def run(args: argparse.Namespace) -> int:
         return 0
     print(f"{s['path']}: {len(s['arms'])} arm(s), {s['duration_s']:.3f} s")
     for k, v in s["metadata"].items():
-        if k != "gestures":
-            print(f"  {k}: {v}")
-    if "gestures" in s["metadata"]:
-        print(f"  gestures: {len(s['metadata']['gestures'])} segments")
+        print(f"  {k}: {v}")
+    for k, tr in s["labels"].items():
+        print(f"  labels[{k}]: {tr['intervals']} intervals ({', '.join(tr['labels'])})")
+    for k in s["frames"]:
+        print(f"  frame {k}")
     for name, a in s["arms"].items():
         rates = f"pose {a['pose_rate_hz']:g} Hz"
         if "force_rate_hz" in a:

@@ -43,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from ..io import save_demonstration, save_demonstration_csv
-    from ..scaffolding import KnowledgeBase, instantiate_task
+    from ..scaffolding import KnowledgeBase, instantiate_task, matrix_to_pose
 
     kb = KnowledgeBase.load(args.kb)
     frames = dict(parse_frame(f) for f in args.frame)
@@ -62,14 +62,15 @@ def run(args: argparse.Namespace) -> int:
     if args.plot:
         from ..scaffolding._plots import plot_instantiation
 
-        organ = inst.trajectory.metadata["frames"]
+        organ = {k: matrix_to_pose(T) for k, T in inst.trajectory.frames.items()}
         new = np.array(next(iter(v for k, v in organ.items() if k != "world"), [0, 0, 0])[:3])
         old = kb.template.frames[next((k for k in organ if k != "world"), "world")].T_world_frame[:3, 3]
         plot_instantiation(inst.trajectory, inst.schedule, {}, old, new, pathlib.Path(args.plot),
                            title=f"{kb.template.name} instantiated")
     summary = {"task": kb.template.name, "trajectory": str(written), "rate_hz": args.rate,
                "duration_s": inst.trajectory.duration, "arms": inst.trajectory.arm_names,
-               "frames": inst.trajectory.metadata["frames"], "schedule": inst.schedule,
+               "frames": {k: matrix_to_pose(T) for k, T in inst.trajectory.frames.items()},
+               "schedule": inst.schedule,
                "transitions": sorted({t["kind"] for t in inst.transitions})}
     print(json.dumps(summary, indent=1))
     print(f"[instantiate] wrote {written}", file=sys.stderr)

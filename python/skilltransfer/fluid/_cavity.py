@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_positive
+from ..validation import check_positive
 from ..errors import InvalidInputError
 
 __all__ = ["GHIA_RE", "ghia_table", "CavityResult", "lid_driven_cavity", "cavity_solver"]

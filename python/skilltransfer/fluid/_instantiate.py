@@ -17,7 +17,7 @@ from typing import Any, Callable, Sequence, Union
 
 import numpy as np
 
-from .._validation import check_array, check_points, check_positive, check_time
+from ..validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
 from ..metrics import distance_to_polyline, total_turning
 

@@ -2,9 +2,12 @@
 
 Columns: ``arm, time, x, y[, z]`` then, where present on the pose clock,
 ``r00..r22`` (rotation, row-major), ``fx fy fz``, ``tx ty tz``, ``gripper_angle``,
-``gripper_closed``. Streams on clocks of their own are resampled onto the pose clock on write
-(CSV has one clock per row); use NPZ to keep multi-rate streams as recorded. Metadata goes in a
-first comment line ``# {json}``.
+``gripper_closed``, ``joints:<name>``, ``actuation:<name>``. Streams on clocks of their own are
+resampled onto the pose clock on write (CSV has one clock per row); use NPZ to keep multi-rate
+streams as recorded. A first comment line ``# {json}`` holds ``{"format":
+"skilltransfer.demonstration.csv", "version": 2, "metadata": {...}, "joints": {arm: {stream:
+{"names", "units"}}}, "labels": {...}, "frames": {...}}``; a comment that is a bare object (files
+of version 1) is read as the metadata.
 """
 
 from __future__ import annotations
@@ -18,10 +21,14 @@ import pathlib
 import numpy as np
 
 from .._atomic import atomic_write_text
-from ..demonstration import ArmRecording, Demonstration
+from ..demonstration import ArmRecording, Demonstration, JointStream
+from ..labels import LabelTrack
 from ..errors import DataFormatError, InvalidInputError
 
 _ROT = [f"r{i}{j}" for i in range(3) for j in range(3)]
+CSV_FORMAT = "skilltransfer.demonstration.csv"
+CSV_VERSION = 2
+_JOINT_KEYS = ("joints", "actuation")
 
 
 def save_demonstration_csv(demo: Demonstration, path: str | os.PathLike[str]) -> pathlib.Path:
@@ -41,8 +48,23 @@ def save_demonstration_csv(demo: Demonstration, path: str | os.PathLike[str]) ->
         cols += ["gripper_angle"]
     if "gripper_closed" in present:
         cols += ["gripper_closed"]
+    joint_cols: dict[str, list[str]] = {}
+    for key in _JOINT_KEYS:
+        names: list[str] = []
+        for a in arms.values():
+            js = getattr(a, key)
+            if js is not None:
+                names += [n for n in js.names if n not in names]
+        if names:
+            joint_cols[key] = names
+            cols += [f"{key}:{n}" for n in names]
+    header = {"format": CSV_FORMAT, "version": CSV_VERSION, "metadata": dict(demo.metadata),
+              "joints": {n: a.joint_specs() for n, a in demo.arms.items() if a.joint_specs()},
+              "labels": {k: {"start": tr.start.tolist(), "end": tr.end.tolist(), "labels": list(tr.labels)}
+                         for k, tr in demo.labels.items()},
+              "frames": {k: T.tolist() for k, T in demo.frames.items()}}
     buf = io.StringIO()
-    buf.write("# " + json.dumps(dict(demo.metadata)) + "\n")
+    buf.write("# " + json.dumps(header) + "\n")
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(cols)
     for name, a in arms.items():
@@ -61,6 +83,11 @@ def save_demonstration_csv(demo: Demonstration, path: str | os.PathLike[str]) ->
                 row.append(repr(float(a.gripper_angle[i])) if a.gripper_angle is not None else "")
             if "gripper_closed" in present:
                 row.append(str(int(a.gripper_closed[i])) if a.gripper_closed is not None else "")
+            for key, names in joint_cols.items():
+                js = getattr(a, key)
+                for n in names:
+                    row.append(repr(float(js.values[i, js.names.index(n)]))
+                               if js is not None and n in js.names else "")
             w.writerow(row)
     atomic_write_text(p, buf.getvalue())
     return p
@@ -84,12 +111,25 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
     if not lines:
         raise DataFormatError(f"{p}: empty file")
     metadata: dict = {}
+    header_info: dict = {}
     start = 0
     if lines[0].startswith("#"):
         try:
             metadata = json.loads(lines[0][1:].strip() or "{}")
         except json.JSONDecodeError as exc:
             raise DataFormatError(f"{p}, line 1: metadata comment is not JSON ({exc})") from None
+        if not isinstance(metadata, dict):
+            raise DataFormatError(f"{p}, line 1: metadata comment must be a JSON object, got {type(metadata).__name__}")
+        if metadata.get("format") == CSV_FORMAT:
+            header_info = metadata
+            version = header_info.get("version")
+            if not isinstance(version, int) or version > CSV_VERSION:
+                raise DataFormatError(f"{p}, line 1: CSV format version {version!r} is newer than this "
+                                      f"skilltransfer reads ({CSV_VERSION}); upgrade skilltransfer")
+            metadata = header_info.get("metadata", {})
+            for key in ("metadata", "joints", "labels", "frames"):
+                if not isinstance(header_info.get(key, {}), dict):
+                    raise DataFormatError(f"{p}, line 1: field {key!r} must be a JSON object")
         start = 1
     reader = csv.reader(lines[start:])
     try:
@@ -136,16 +176,33 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
         tq = column(rs, ["tx", "ty", "tz"], name)
         ga = column(rs, ["gripper_angle"], name)
         gc = column(rs, ["gripper_closed"], name)
+        streams: dict[str, JointStream | None] = {}
+        specs = header_info.get("joints", {}).get(name, {})
+        for key in _JOINT_KEYS:
+            spec = specs.get(key) if isinstance(specs, dict) else None
+            streams[key] = None
+            if isinstance(spec, dict) and isinstance(spec.get("names"), list):
+                vals = column(rs, [f"{key}:{n}" for n in spec["names"]], name)
+                if vals is None:
+                    raise DataFormatError(f"{p}: arm {name!r} {key}: columns {key}:<name> missing or empty")
+                try:
+                    streams[key] = JointStream(vals, tuple(spec["names"]), tuple(spec.get("units", ())))
+                except InvalidInputError as exc:
+                    raise DataFormatError(f"{p}: arm {name!r} {key}: {exc}") from None
         try:
             arms[name] = ArmRecording(
                 name=name, time=column(rs, ["time"], name)[:, 0], position=column(rs, pos_cols, name),
                 orientation=None if R is None else R.reshape(-1, 3, 3), force=f, torque=tq,
                 gripper_angle=None if ga is None else ga[:, 0],
-                gripper_closed=None if gc is None else gc[:, 0].astype(bool),
+                gripper_closed=None if gc is None else gc[:, 0].astype(bool), **streams,
             )
         except InvalidInputError as exc:
             raise DataFormatError(f"{p}: {exc}") from None
     try:
-        return Demonstration(arms, metadata)
+        labels = {k: LabelTrack(v["start"], v["end"], v["labels"], name=k)
+                  for k, v in header_info.get("labels", {}).items()}
+        return Demonstration(arms, metadata, labels, dict(header_info.get("frames", {})))
+    except (KeyError, TypeError) as exc:
+        raise DataFormatError(f"{p}, line 1: malformed label track ({type(exc).__name__}: {exc})") from None
     except InvalidInputError as exc:
         raise DataFormatError(f"{p}: {exc}") from None

@@ -21,6 +21,7 @@ import numpy as np
 
 from ..demonstration import SKILL_LEVELS, ArmRecording, Demonstration
 from ..errors import DataFormatError, InvalidInputError
+from ..labels import LabelTrack
 from ..rotations import nearest_rotation
 
 JIGSAWS_RATE_HZ = 30.0
@@ -201,15 +202,29 @@ def load_jigsaws_trial(path: str | os.PathLike[str], *, include_master: bool = F
     p = pathlib.Path(path)
     demo = load_jigsaws_kinematics(p, include_master=include_master)
     extra: dict = {}
+    labels: dict[str, LabelTrack] = {}
     task_dir = p.parent.parent.parent if p.parent.name == "AllGestures" else None
     if task_dir is not None:
         tr = task_dir / "transcriptions" / p.name
         if tr.is_file():
-            extra["gestures"] = [list(g) for g in load_jigsaws_transcription(tr)]
+            labels = {"gestures": gesture_track(load_jigsaws_transcription(tr), demo.metadata["rate_hz"])}
         for meta_file in sorted(task_dir.glob("meta_file_*.txt")):
             meta = load_jigsaws_meta(meta_file).get(p.stem)
             if meta is not None:
                 extra.update(skill_level=meta.skill_level, grs_total=meta.grs_total,
                              grs_elements=list(meta.grs_elements))
         extra.setdefault("task", task_dir.name)
-    return demo.with_metadata(**extra)
+    try:
+        return demo.with_metadata(**extra).with_labels(**labels)
+    except InvalidInputError as exc:
+        raise DataFormatError(f"{task_dir / 'transcriptions' / p.name}: {exc}") from None
+
+
+def gesture_track(gestures: list[tuple[int, int, str]], rate_hz: float) -> LabelTrack:
+    """Gesture transcription (1-based inclusive frames) as a label track in seconds.
+
+    Frame k is sampled at (k - 1) / rate; a gesture over frames a..b covers the sampling
+    intervals of those frames, [(a - 1) / rate, b / rate], so consecutive gestures touch.
+    """
+    return LabelTrack([(a - 1) / rate_hz for a, _, _ in gestures], [b / rate_hz for _, b, _ in gestures],
+                      [g for _, _, g in gestures], name="gestures")

@@ -1,9 +1,12 @@
 """The skilltransfer archive: one NPZ holding every arm's arrays plus JSON metadata.
 
-Layout: arrays are stored as ``<arm>/<field>`` (e.g. ``left/position``); a ``__meta__`` entry
-holds UTF-8 JSON ``{"format": "skilltransfer.demonstration", "version": N, "arms": [...],
-"metadata": {...}}``. Nothing is pickled: ``allow_pickle=False`` on read, and object arrays are
-never written.
+Layout: arrays are stored as ``<arm>/<field>`` (e.g. ``left/position``, ``left/joints.values``);
+a ``__meta__`` entry holds UTF-8 JSON ``{"format": "skilltransfer.demonstration", "version": N,
+"arms": [...], "metadata": {...}, "joints": {arm: {"joints": {"names": [...], "units": [...]}}},
+"labels": {track: {"start": [...], "end": [...], "labels": [...]}}, "frames": {name: 4x4}}``
+(version 2; version 1 files, without joints, labels and frames, still load). Floats in the JSON
+round-trip exactly (shortest repr). Nothing is pickled: ``allow_pickle=False`` on read, and
+object arrays are never written.
 """
 
 from __future__ import annotations
@@ -16,11 +19,12 @@ import zipfile
 import numpy as np
 
 from .._atomic import atomic_write_bytes, npz_bytes
-from ..demonstration import ArmRecording, Demonstration
+from ..demonstration import ArmRecording, Demonstration, JointStream
+from ..labels import LabelTrack
 from ..errors import DataFormatError, InvalidInputError
 
 FORMAT_NAME = "skilltransfer.demonstration"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 _ARM_FIELDS = ("time", "position", "orientation", "force", "torque", "force_time",
                "gripper_angle", "gripper_closed", "gripper_time")
 
@@ -43,7 +47,11 @@ def save_demonstration(demo: Demonstration, path: str | os.PathLike[str]) -> pat
         for key, value in arm.arrays().items():
             arrays[f"{name}/{key}"] = value
     meta = {"format": FORMAT_NAME, "version": FORMAT_VERSION, "arms": demo.arm_names,
-            "metadata": dict(demo.metadata)}
+            "metadata": dict(demo.metadata),
+            "joints": {n: a.joint_specs() for n, a in demo.arms.items() if a.joint_specs()},
+            "labels": {k: {"start": tr.start.tolist(), "end": tr.end.tolist(), "labels": list(tr.labels)}
+                       for k, tr in demo.labels.items()},
+            "frames": {k: np.asarray(T).tolist() for k, T in demo.frames.items()}}
     arrays["__meta__"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
     atomic_write_bytes(p, npz_bytes(**arrays))
     return p
@@ -86,10 +94,34 @@ def load_demonstration_npz(path: str | os.PathLike[str]) -> Demonstration:
         if fields["time"] is None or fields["position"] is None:
             raise DataFormatError(f"{p}: arm {name!r} lacks time or position")
         try:
+            specs = _dict_field(meta.get("joints", {}), "joints", p).get(name, {})
+            for key in ("joints", "actuation"):
+                fields[key] = _joint_stream(files, name, key, specs, p)
             arms[name] = ArmRecording(name=name, **fields)
         except InvalidInputError as exc:
             raise DataFormatError(f"{p}: {exc}") from None
     try:
-        return Demonstration(arms, meta.get("metadata", {}))
+        labels = {k: LabelTrack(v["start"], v["end"], v["labels"], name=k)
+                  for k, v in _dict_field(meta.get("labels", {}), "labels", p).items()}
+        frames = dict(_dict_field(meta.get("frames", {}), "frames", p))
+        return Demonstration(arms, meta.get("metadata", {}), labels, frames)
+    except (KeyError, TypeError) as exc:
+        raise DataFormatError(f"{p}: __meta__ labels: malformed track ({type(exc).__name__}: {exc})") from None
     except InvalidInputError as exc:
         raise DataFormatError(f"{p}: {exc}") from None
+
+
+def _dict_field(value: object, key: str, p: pathlib.Path) -> dict:
+    if not isinstance(value, dict):
+        raise DataFormatError(f"{p}: __meta__ field {key!r} must be an object, got {type(value).__name__}")
+    return value
+
+
+def _joint_stream(files: dict, arm: str, key: str, specs: object, p: pathlib.Path) -> JointStream | None:
+    values = files.get(f"{arm}/{key}.values")
+    if values is None:
+        return None
+    spec = specs.get(key) if isinstance(specs, dict) else None
+    if not isinstance(spec, dict) or "names" not in spec or "units" not in spec:
+        raise DataFormatError(f"{p}: arm {arm!r} {key}: names and units missing from __meta__")
+    return JointStream(values, tuple(spec["names"]), tuple(spec["units"]), files.get(f"{arm}/{key}.time"))

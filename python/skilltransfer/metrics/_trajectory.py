@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_points
+from ..validation import check_points
 
 __all__ = [
     "max_deviation",

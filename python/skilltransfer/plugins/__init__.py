@@ -1,23 +1,28 @@
 """Plugin kinds, their contracts and the registry that finds them through entry points.
 
-Three kinds, one entry-point group each:
+Each kind is declared next to its abstract base class with :func:`plugin_kind` and has one
+entry-point group; the registry serves every declared kind, so a new kind needs no edit here
+beyond importing its module:
 
-========================  ============================  =====================
-kind                      entry-point group             base class
-========================  ============================  =====================
-``tasklets``              ``skilltransfer.tasklets``    :class:`Tasklet`
-``segmenters``            ``skilltransfer.segmenters``  :class:`Segmenter`
-``guidance``              ``skilltransfer.guidance``    :class:`GuidanceLaw`
-========================  ============================  =====================
+========================  ============================  =========================  ===================
+kind                      entry-point group             base class                 module
+========================  ============================  =========================  ===================
+``tasklets``              ``skilltransfer.tasklets``    :class:`Tasklet`           ``plugins.tasklet``
+``segmenters``            ``skilltransfer.segmenters``  :class:`Segmenter`         ``plugins.segmenter``
+``guidance``              ``skilltransfer.guidance``    :class:`GuidanceLaw`       ``plugins.guidance``
+========================  ============================  =========================  ===================
 
 The built-in plugins (``skilltransfer_std``) register through the same groups as any
-third party's package.
+third party's package. ``skilltransfer plugins`` lists every kind.
 """
 
 from __future__ import annotations
 
-from .base import GuidanceLaw, Segment, Segmenter, Tasklet
-from .registry import KINDS, PluginFailure, Registry, get, get_registry, names
+from .guidance import GuidanceLaw, SetpointSet, saturate
+from .kinds import KINDS, plugin_kind
+from .registry import PluginFailure, Registry, get, get_registry, missing_methods, names
+from .segmenter import Segment, Segmenter
+from .tasklet import Tasklet
 
 __all__ = [
     "KINDS",
@@ -26,8 +31,12 @@ __all__ = [
     "Registry",
     "Segment",
     "Segmenter",
+    "SetpointSet",
     "Tasklet",
     "get",
     "get_registry",
+    "missing_methods",
     "names",
+    "plugin_kind",
+    "saturate",
 ]

@@ -7,16 +7,14 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..errors import PluginError, UnknownPluginError
-from .base import GuidanceLaw, Segmenter, Tasklet
+from .kinds import KINDS
 
-__all__ = ["KINDS", "PluginFailure", "Registry", "get_registry", "get", "names"]
+__all__ = ["KINDS", "PluginFailure", "Registry", "get_registry", "get", "names", "missing_methods"]
 
-#: kind -> (entry-point group, base class)
-KINDS: dict[str, tuple[str, type]] = {
-    "tasklets": ("skilltransfer.tasklets", Tasklet),
-    "segmenters": ("skilltransfer.segmenters", Segmenter),
-    "guidance": ("skilltransfer.guidance", GuidanceLaw),
-}
+
+def missing_methods(cls: type) -> list[str]:
+    """Abstract methods ``cls`` leaves unimplemented (empty for a complete plugin)."""
+    return sorted(getattr(cls, "__abstractmethods__", ()) or ())
 
 
 @dataclass(frozen=True)
@@ -40,11 +38,17 @@ class Registry:
         self._eps: dict[str, dict[str, list[tuple[str, md.EntryPoint]]]] = {}
         self._loaded: dict[tuple[str, str], type] = {}
         self._failures: dict[tuple[str, str], PluginFailure] = {}
-        self._extra: dict[str, dict[str, type]] = {k: {} for k in KINDS}
+        self._extra: dict[str, dict[str, type]] = {}
+
+    @staticmethod
+    def kinds() -> list[str]:
+        """Every declared plugin kind (see :func:`~skilltransfer.plugins.plugin_kind`)."""
+        return sorted(KINDS)
 
     def _check_kind(self, kind: str) -> None:
         if kind not in KINDS:
             raise UnknownPluginError(f"unknown plugin kind {kind!r}; kinds are {sorted(KINDS)}")
+        self._extra.setdefault(kind, {})
 
     def _entry_points(self, kind: str) -> dict[str, list[tuple[str, md.EntryPoint]]]:
         self._check_kind(kind)
@@ -65,7 +69,8 @@ class Registry:
 
     def names(self, kind: str) -> list[str]:
         """Sorted names of every plugin of ``kind`` (without importing them)."""
-        return sorted(set(self._entry_points(kind)) | set(self._extra[kind]))
+        eps = self._entry_points(kind)
+        return sorted(set(eps) | set(self._extra[kind]))
 
     def register(self, kind: str, name: str, cls: type) -> None:
         """Register a class at run time (for scripts and tests; packages use entry points)."""
@@ -73,6 +78,9 @@ class Registry:
         base = KINDS[kind][1]
         if not (isinstance(cls, type) and issubclass(cls, base)):
             raise PluginError(f"{kind} plugin {name!r} must subclass {base.__name__}")
+        if missing := missing_methods(cls):
+            raise PluginError(f"{kind} plugin {name!r} ({cls.__qualname__}) does not implement "
+                              f"{', '.join(missing)} of {base.__name__}")
         if name in self.names(kind):
             raise PluginError(f"{kind} plugin {name!r} is already registered")
         self._extra[kind][name] = cls
@@ -85,9 +93,11 @@ class Registry:
         UnknownPluginError
             No plugin has that name (the message lists those that do).
         PluginError
-            Two distributions register the name, the plugin fails to import, or it does not
-            subclass the kind's base class.
+            Two distributions register the name, the plugin fails to import, it does not
+            subclass the kind's base class, or it leaves one of the base class's abstract
+            methods unimplemented (the message names them).
         """
+        self._check_kind(kind)
         if name in self._extra.get(kind, {}):
             return self._extra[kind][name]
         eps = self._entry_points(kind)
@@ -115,6 +125,11 @@ class Registry:
         base = KINDS[kind][1]
         if not (isinstance(cls, type) and issubclass(cls, base)):
             msg = f"{ep.value} is not a subclass of {base.__name__}"
+            self._failures[key] = PluginFailure(kind, name, dist, msg)
+            raise PluginError(f"{kind} plugin {name!r} from {dist}: {msg}")
+        if missing := missing_methods(cls):
+            msg = (f"{ep.value} is incomplete: does not implement {', '.join(missing)} of "
+                   f"{base.__name__}")
             self._failures[key] = PluginFailure(kind, name, dist, msg)
             raise PluginError(f"{kind} plugin {name!r} from {dist}: {msg}")
         self._loaded[key] = cls

@@ -22,7 +22,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter1d
 from scipy.signal import find_peaks
 
-from .._validation import check_positive
+from ..validation import check_positive
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 

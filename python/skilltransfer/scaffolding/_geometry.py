@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_points
+from ..validation import check_points
 from ..errors import InvalidInputError
 from ..rotations import nearest_rotation
 

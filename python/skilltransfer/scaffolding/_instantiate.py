@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_array, check_positive
+from ..validation import check_array, check_positive
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError, SkillTransferError
 from ..timing import minimum_jerk
@@ -238,6 +238,7 @@ def instantiate_task(kb: KnowledgeBase, frames: Mapping[str, Any] | None = None,
     schedule = {s.id: {"arm": s.arm, "type": s.type, "t_start": float(start[s.id]),
                        "t_end": float(start[s.id] + dur[s.id])} for s in tpl.tasklets}
     meta = {"task": tpl.name, "source": "skilltransfer.scaffolding.instantiate_task",
-            "rate_hz": rate, "frames": {k: matrix_to_pose(v) for k, v in T_frames.items()},
-            "schedule": schedule}
-    return InstantiatedTask(Demonstration(arms, meta), recs, schedule, transitions, info)
+            "rate_hz": rate, "schedule": schedule}
+    # The frames the task was instantiated for travel with the trajectory as named frames
+    # (world = the robot base frame here), so `sim run` can place the scene where they were.
+    return InstantiatedTask(Demonstration(arms, meta, frames=T_frames), recs, schedule, transitions, info)

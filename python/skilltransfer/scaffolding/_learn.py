@@ -101,9 +101,18 @@ def demo_name(demo: Demonstration, index: int) -> str:
 
 
 def demo_frames(template: TaskTemplate, demo: Demonstration) -> dict[str, np.ndarray]:
-    """World poses (4x4) of the template's frames during ``demo``: its ``metadata["frames"]``
-    (``{name: [x, y, z(, rx, ry, rz)]}`` or a 4x4 nested list) where given, else the template's."""
+    """World poses (4x4) of the template's frames during ``demo``: the demonstration's named
+    frames (``demo.frames``) where given, else the template's. Files written before frames were
+    first-class carried them in ``metadata["frames"]`` (``{name: [x, y, z(, rx, ry, rz)]}`` or a
+    4x4 nested list); those are still read, below the named frames."""
     out = {name: f.T_world_frame for name, f in template.frames.items()}
+    out.update(_legacy_metadata_frames(demo))
+    out.update(demo.frames)
+    return out
+
+
+def _legacy_metadata_frames(demo: Demonstration) -> dict[str, np.ndarray]:
+    out: dict[str, np.ndarray] = {}
     given = demo.metadata.get("frames") or {}
     if not isinstance(given, Mapping):
         raise InvalidInputError("metadata.frames: expected a mapping of frame name to pose")

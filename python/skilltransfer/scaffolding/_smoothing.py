@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from scipy.interpolate import make_lsq_spline
 
-from .._validation import check_positive
+from ..validation import check_positive
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 from ._events import Event

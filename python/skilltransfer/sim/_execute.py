@@ -18,7 +18,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .._atomic import atomic_write_bytes, atomic_write_text
-from .._validation import check_array, check_positive
+from ..validation import check_array, check_positive
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 from ..rotations import nearest_rotation

@@ -25,7 +25,7 @@ from typing import Sequence
 import numpy as np
 
 from ..kinematics import Trocar, TrocarStatus
-from .._validation import check_array, check_points, check_positive, check_time
+from ..validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
 from ._layout import INSTRUMENT, InstrumentGeometry
 from ._zones import ClearanceMonitor, ForbiddenZone

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_array
+from ..validation import check_array
 from ..errors import InvalidInputError
 
 __all__ = [

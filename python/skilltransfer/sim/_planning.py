@@ -19,7 +19,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from ..kinematics import TrocarStatus
-from .._validation import check_array, check_positive
+from ..validation import check_array, check_positive
 from ..errors import InvalidInputError, NotConvergedError
 from ._layout import INSTRUMENT, ORGAN_CENTER, TROCAR_POINTS, scene_arms, scene_trocar
 from ._scene import parked_tip

@@ -26,7 +26,7 @@ from typing import Iterator, Mapping, Sequence
 import numpy as np
 
 from ..kinematics import Trocar
-from .._validation import check_array, check_positive
+from ..validation import check_array, check_positive
 from ..errors import InvalidInputError
 from ._layout import (
     ENDOSCOPE_TIP, INSTRUMENT, ORGAN_CENTER, ORGAN_SEMI_AXES, TROCAR_POINTS, WORKSPACE_BOX,

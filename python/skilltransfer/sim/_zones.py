@@ -19,7 +19,7 @@ from typing import Iterable, Literal, Sequence
 import numpy as np
 
 from .._core.geometry import ClearanceChecker, Zone, ZoneShape
-from .._validation import check_array, check_positive
+from ..validation import check_array, check_positive
 from ..errors import InvalidInputError
 from ._layout import INSTRUMENT, ORGAN_CENTER, ORGAN_SEMI_AXES, InstrumentGeometry
 

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import check_array
+from ..validation import check_array
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 from ._noise import Tremor, smooth_ramp, steering_motion, steering_widths

@@ -1,4 +1,5 @@
-"""Proportional guidance: force = K (closest setpoint - position), saturated.
+"""Proportional guidance: force = K (closest setpoint - position), saturated (CHMM paper,
+eqs. 12-14).
 
 The CHMM paper's cooperative control loop takes the learned (regressed) trajectory as the
 setpoint and the robot's measured position as input; this law pulls the tool towards the
@@ -11,12 +12,15 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
-from skilltransfer._validation import check_array, check_points, check_positive
-from skilltransfer.plugins import GuidanceLaw
+from skilltransfer.plugins import GuidanceLaw, SetpointSet, saturate
+from skilltransfer.validation import check_array, check_positive
 
 
 class ProportionalGuidance(GuidanceLaw):
     """F = K (s* - x), with s* the setpoint closest to x and |F| <= max_force_n.
+
+    The k-d tree over the setpoints is built once per :class:`SetpointSet` (on :meth:`reset`
+    or the first tick that sees the set), so a tick costs one nearest-neighbour query.
 
     Parameters
     ----------
@@ -31,15 +35,38 @@ class ProportionalGuidance(GuidanceLaw):
     def __init__(self, stiffness_n_m: float = 200.0, max_force_n: float = 3.0) -> None:
         self.stiffness_n_m = check_positive(stiffness_n_m, "stiffness_n_m")
         self.max_force_n = check_positive(max_force_n, "max_force_n")
+        self._set: SetpointSet | None = None
+        self._tree: cKDTree | None = None
+        #: How often an index was built (one per setpoint set; the tests hold it to that).
+        self.index_builds = 0
 
-    def force(self, position: np.ndarray, setpoints: np.ndarray) -> np.ndarray:
+    def _index(self, setpoints: SetpointSet) -> cKDTree:
+        if setpoints is not self._set:
+            self._tree = cKDTree(setpoints.positions)
+            self._set = setpoints
+            self.index_builds += 1
+        return self._tree  # type: ignore[return-value]
+
+    def reset(self, setpoints: SetpointSet | None = None) -> None:
+        if setpoints is not None:
+            self._index(setpoints)
+
+    def tick(self, t_s: float, position: np.ndarray, velocity: np.ndarray,
+             setpoints: SetpointSet) -> np.ndarray:
+        x = check_array(position, "position", shape=(3,))
+        _, i = self._index(setpoints).query(x)
+        return saturate(self.stiffness_n_m * (setpoints.positions[i] - x), self.max_force_n)
+
+    def force(self, position: np.ndarray, setpoints: SetpointSet | np.ndarray) -> np.ndarray:
+        """Vectorised batch form (one query for all positions); same result as :meth:`tick`."""
         x = check_array(position, "position")
         single = x.ndim == 1
-        x2 = check_points(x[None, :] if single else x, "position")
-        s = check_points(setpoints, "setpoints")
-        _, idx = cKDTree(s).query(x2)
-        f = self.stiffness_n_m * (s[idx] - x2)
-        mag = np.linalg.norm(f, axis=1, keepdims=True)
-        scale = np.minimum(1.0, self.max_force_n / np.maximum(mag, 1e-300))
-        f = f * scale
+        x2 = x[None, :] if single else x
+        if x2.ndim != 2 or x2.shape[1] != 3:
+            from skilltransfer.errors import InvalidInputError
+
+            raise InvalidInputError(f"position: expected shape (n, 3) or (3,), got {x.shape}")
+        sp = setpoints if isinstance(setpoints, SetpointSet) else SetpointSet(setpoints)
+        _, idx = self._index(sp).query(x2)
+        f = saturate(self.stiffness_n_m * (sp.positions[idx] - x2), self.max_force_n)
         return f[0] if single else f

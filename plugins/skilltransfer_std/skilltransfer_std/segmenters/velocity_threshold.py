@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 
 from skilltransfer import ArmRecording
-from skilltransfer._validation import check_positive
+from skilltransfer.validation import check_positive
 from skilltransfer.plugins import Segment, Segmenter
 
 

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 from skilltransfer import ArmRecording
-from skilltransfer._validation import check_array, check_positive
+from skilltransfer.validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Tasklet
 
