@@ -31,13 +31,14 @@ def test_round_trip_keeps_every_parameter(library, tmp_path):
 
 
 def test_corrupt_truncated_and_newer_files_are_named(library, tmp_path):
-    jpath, npath = library.save(tmp_path / "lib")
+    jpath = library.save(tmp_path / "lib")
     doc = json.loads(jpath.read_text())
     doc["format_version"] = 99
     jpath.write_text(json.dumps(doc))
     with pytest.raises(TaskLibraryError, match="newer"):
         TaskLibrary.load(tmp_path / "lib")
     library.save(tmp_path / "lib")
+    (npath,) = tmp_path.glob("lib.*.npz")
     npath.write_bytes(npath.read_bytes()[:100])
     with pytest.raises(TaskLibraryError, match="checksum"):
         TaskLibrary.load(tmp_path / "lib")

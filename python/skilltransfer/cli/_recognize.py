@@ -19,7 +19,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     t = sp.add_parser("train", help="add (or replace) a task in a task library")
     t.add_argument("--task", required=True, help="task name")
     t.add_argument("demos", nargs="+", type=pathlib.Path, help="demonstrations (.npz, .csv, JIGSAWS .txt)")
-    t.add_argument("--out", type=pathlib.Path, required=True, help="library path (LIB -> LIB.json + LIB.npz)")
+    t.add_argument("--out", type=pathlib.Path, required=True, help="library path (LIB -> LIB.json + its NPZ)")
     t.add_argument("--recognizer", default="chmm", help="recognizer plugin (default chmm)")
     t.add_argument("--structure", default="auto", choices=("auto", "ordered", "clustered"))
     t.add_argument("--frame", default="relative", choices=("absolute", "relative"))
@@ -41,13 +41,13 @@ def _recognizer_cls(name: str):
 
 
 def train(args: argparse.Namespace) -> int:
-    from .._stored import stored_paths
+    from ..storage import model_paths
     from ..io import load_demonstration
 
     cls = _recognizer_cls(args.recognizer)
     demos = [load_demonstration(p) for p in args.demos]
     params = {"structure": args.structure, "frame": args.frame, "arms": args.arms}
-    if stored_paths(args.out)[0].exists():
+    if model_paths(args.out)[0].exists():
         rec = cls.load(args.out, **params)
     else:
         rec = cls(**params)

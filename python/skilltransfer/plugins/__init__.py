@@ -10,6 +10,7 @@ kind                      entry-point group             base class              
 ``tasklets``              ``skilltransfer.tasklets``    :class:`Tasklet`           ``plugins.tasklet``
 ``segmenters``            ``skilltransfer.segmenters``  :class:`Segmenter`         ``plugins.segmenter``
 ``guidance``              ``skilltransfer.guidance``    :class:`GuidanceLaw`       ``plugins.guidance``
+``recognizers``           ``skilltransfer.recognizers`` :class:`Recognizer`        ``plugins.recognizer``
 ========================  ============================  =========================  ===================
 
 The built-in plugins (``skilltransfer_std``) register through the same groups as any
@@ -20,14 +21,17 @@ from __future__ import annotations
 
 from .guidance import GuidanceLaw, SetpointSet, saturate
 from .kinds import KINDS, plugin_kind
+from .recognizer import Classification, Recognizer
 from .registry import PluginFailure, Registry, get, get_registry, missing_methods, names
 from .segmenter import Segment, Segmenter
 from .tasklet import Tasklet
 
 __all__ = [
     "KINDS",
+    "Classification",
     "GuidanceLaw",
     "PluginFailure",
+    "Recognizer",
     "Registry",
     "Segment",
     "Segmenter",

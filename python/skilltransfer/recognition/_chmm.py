@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._validation import check_array
+from ..validation import check_array
 from ..errors import InvalidInputError, NotConvergedError
 
 __all__ = ["GaussianCHMM", "fit_chmm", "left_right_init", "with_pseudo_time", "FitInfo"]

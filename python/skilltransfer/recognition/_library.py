@@ -5,8 +5,8 @@ arm (instrument) that performs it and carries what guidance needs: its 4-D CHMM 
 pseudo-time), the GMR setpoint trajectory with covariances, and the likelihood thresholds of
 eqs. (9) and (11) learned from its training segments.
 
-Storage: ``LIB.json`` (versioned, human-readable) + ``LIB.npz`` (arrays), atomic, checked on
-load (see :mod:`skilltransfer._stored`).
+Storage: ``LIB.json`` (versioned, human-readable) + one NPZ of arrays, atomic, checked on load
+(the project's stored-model format, :mod:`skilltransfer.storage`).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .._stored import load_stored, save_stored
+from ..storage import load_model, model_paths, save_model
 from ..errors import DataFormatError, InvalidInputError
 from ._chmm import GaussianCHMM
 
@@ -157,8 +157,8 @@ class TaskLibrary:
         return TaskLibrary(tasks)
 
     # -- storage -----------------------------------------------------------------------------
-    def save(self, path: str | os.PathLike[str]) -> tuple[pathlib.Path, pathlib.Path]:
-        """Write ``LIB.json`` + ``LIB.npz`` atomically; returns both paths."""
+    def save(self, path: str | os.PathLike[str]) -> pathlib.Path:
+        """Write ``LIB.json`` + its NPZ atomically (folder created); returns the JSON path."""
         tasks = []
         for t in self.tasks.values():
             prims = []
@@ -171,7 +171,9 @@ class TaskLibrary:
             tasks.append({"name": t.name, "n_points": int(t.n_points), "radius_m": float(t.radius_m),
                           "frame": t.frame, "structure": t.structure, "info": dict(t.info),
                           "primitives": prims})
-        return save_stored(path, LIBRARY_FORMAT, LIBRARY_VERSION, {"tasks": tasks})
+        jpath, _ = model_paths(path)
+        jpath.parent.mkdir(parents=True, exist_ok=True)
+        return save_model(path, LIBRARY_FORMAT, LIBRARY_VERSION, {"tasks": tasks})
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> "TaskLibrary":
@@ -183,7 +185,12 @@ class TaskLibrary:
             Missing, corrupt, truncated, mismatched or newer-version files, or a stored model
             that is not a valid CHMM (the message names the file, task and field).
         """
-        _, body = load_stored(path, LIBRARY_FORMAT, LIBRARY_VERSION, TaskLibraryError)
+        try:
+            body, _ = load_model(path, LIBRARY_FORMAT, LIBRARY_VERSION)
+        except TaskLibraryError:
+            raise
+        except DataFormatError as exc:
+            raise TaskLibraryError(str(exc)) from None
         tasks: dict[str, TaskModel] = {}
         where = str(path)
         try:
@@ -212,7 +219,5 @@ class TaskLibrary:
     @classmethod
     def load_or_empty(cls, path: str | os.PathLike[str]) -> "TaskLibrary":
         """:meth:`load` if ``LIB.json`` exists, else an empty library."""
-        from .._stored import stored_paths
-
-        jpath, _ = stored_paths(path)
+        jpath, _ = model_paths(path)
         return cls.load(path) if jpath.exists() else cls()

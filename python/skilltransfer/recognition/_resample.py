@@ -20,7 +20,7 @@ import math
 import numpy as np
 
 from ..errors import InvalidInputError
-from .._validation import check_points, check_positive
+from ..validation import check_points, check_positive
 
 __all__ = ["resample_equidistant", "resample_to_count", "OnlineResampler"]
 
