@@ -92,7 +92,8 @@ def test_training_from_the_same_init_converges_to_hmmlearns_likelihood():
     init = left_right_init(seqs, 3)
     model, info = fit_chmm(seqs, 3, init=init, n_iter=200, tol=1e-8)
     ref = hmm.GaussianHMM(3, covariance_type="full", n_iter=200, tol=1e-8, min_covar=1e-8,
-                          init_params="", params="stmc")
+                          covars_prior=np.tile(1e-8 * np.eye(4), (3, 1, 1)), init_params="",
+                          params="stmc")
     ref.n_features = 4
     ref.startprob_, ref.transmat_ = init.startprob.copy(), init.transmat.copy()
     ref.means_, ref.covars_ = init.means.copy(), init.covars.copy()

@@ -268,8 +268,8 @@ def fit_chmm(sequences: Sequence[np.ndarray], n_states: int = 3, *, init: Gaussi
     n_iter, tol : int, float
         hmmlearn's iteration limit and log-likelihood gain threshold.
     min_covar : float
-        Floor added to the covariance diagonals in each M step [m^2]; hmmlearn's default
-        (1e-3) would be a 3 cm standard deviation on millimetre-scale movements.
+        Covariance prior ``min_covar * I`` of each M step [m^2] (hmmlearn's defaults, 1e-3 and
+        1e-2, would mean centimetres of spread on millimetre-scale movements).
     require_convergence : bool
         Raise :class:`NotConvergedError` when the iteration limit is hit first.
 
@@ -283,23 +283,33 @@ def fit_chmm(sequences: Sequence[np.ndarray], n_states: int = 3, *, init: Gaussi
     model0 = init if init is not None else left_right_init(seqs, n_states)
     X = np.concatenate(seqs)
     lengths = [len(s) for s in seqs]
+    # hmmlearn's default covariance prior (1e-2 added to every entry of the scatter matrix)
+    # would swamp millimetre-scale data; a prior of min_covar * I keeps the M step a
+    # maximum-likelihood one up to a floor of min_covar / (state occupancy).
+    prior = np.broadcast_to(min_covar * np.eye(model0.n_dims), (model0.n_states, model0.n_dims, model0.n_dims)).copy()
     hmm = GaussianHMM(n_components=model0.n_states, covariance_type="full", n_iter=n_iter,
-                      tol=tol, min_covar=min_covar, init_params="", params="stmc",
-                      implementation="log")
+                      tol=tol, min_covar=min_covar, covars_prior=prior, covars_weight=1,
+                      init_params="", params="stmc", implementation="log")
     hmm.n_features = model0.n_dims
     hmm.startprob_ = model0.startprob.copy()
     hmm.transmat_ = model0.transmat.copy()
     hmm.means_ = model0.means.copy()
     hmm.covars_ = model0.covars.copy()
-    hmm.fit(X, lengths)
+    # The matrices are 4 x 4: a multi-threaded BLAS only adds thread start-up and contention
+    # (measured 10-100x slower on a loaded 2-core machine), so Baum-Welch runs single-threaded.
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        hmm.fit(X, lengths)
+        post = hmm.predict_proba(X, lengths)
+        total = float(hmm.score(X, lengths))
     mon = hmm.monitor_
     if require_convergence and not mon.converged:
         raise NotConvergedError(f"Baum-Welch: not converged after {n_iter} iterations "
                                 f"(last gain {np.diff(list(mon.history))[-1:]})")
-    post = hmm.predict_proba(X, lengths)
     occ = post.mean(axis=0)
     occ = occ / occ.sum()
     hist = tuple(float(v) for v in mon.history)
     model = GaussianCHMM.from_hmmlearn(hmm, occupancy=occ)
     _log.debug("Baum-Welch: %d iterations, loglik %.6g", mon.iter, hist[-1] if hist else float("nan"))
-    return model, FitInfo(int(mon.iter), float(hmm.score(X, lengths)), bool(mon.converged), hist)
+    return model, FitInfo(int(mon.iter), total, bool(mon.converged), hist)

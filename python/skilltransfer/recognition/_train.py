@@ -99,28 +99,33 @@ def window_scores(model: GaussianCHMM, points: np.ndarray, window: int) -> float
 
 def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n_states: int,
                n_setpoints: int, window: int, radius_m: float, frame: str, weight: float,
-               threshold_margin: float) -> PrimitiveModel:
+               threshold_margin: float, engage_fraction: float = 0.5) -> PrimitiveModel:
     model, info = fit_chmm(seqs, n_states)
     pos = model.marginal((0, 1, 2))
     per_point = [pos.loglik(s[:, :3]) / len(s) for s in seqs]
     # Windowed scores on the live sampling: R-spaced points of each training movement.
     from ._resample import resample_equidistant
 
+    # Eq. (11) is tested after the first ``engage_fraction`` of the movement, so the threshold
+    # comes from the windows of that part of each training movement (R-spaced, as live).
     win = []
     for p in raw_points:
         q = resample_equidistant(p, radius_m)
         if frame == "relative":
             q = q - q[0]
+        q = q[: max(window, int(round(engage_fraction * len(q))) + 1)]
         if len(q) >= window:
             win.append(window_scores(pos, q, window))
     if not win:
         win = [window_scores(pos, s[:, :3], window) for s in seqs]
+    # A window has `window` points: allow each the per-point margin twice over, plus the spread.
+    win_margin = 2.0 * window * threshold_margin + 3.0 * float(np.std(win))
     t = np.linspace(0.0, 1.0, n_setpoints)
     sp, spc = gmr(model, t)
     lengths = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in raw_points]
     return PrimitiveModel(arm, model, sp, spc,
                           full_threshold=float(min(per_point) - threshold_margin),
-                          window_threshold=float(min(win) - threshold_margin),
+                          window_threshold=float(min(win) - win_margin),
                           length_m=float(np.mean(lengths)), weight=weight)
 
 
