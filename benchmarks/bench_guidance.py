@@ -13,10 +13,13 @@ model and window (target ratio >= 20).
 from __future__ import annotations
 
 import logging
+import pathlib
+import sys
 
 import numpy as np
 
-from benchmarks._harness import Benchmark
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
+from benchmarks._harness import Benchmark  # noqa: E402
 
 N_TASKS, N_PRIMS, N_STATES = 5, 5, 3
 N_WINDOWS = 200
@@ -104,10 +107,6 @@ BENCHMARKS = [
 ]
 
 if __name__ == "__main__":
-    import sys
-    import pathlib
-
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent.parent))
     from benchmarks._harness import format_table, measure
 
     print(tick_percentiles())

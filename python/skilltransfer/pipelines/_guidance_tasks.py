@@ -74,13 +74,13 @@ def bezier(a: np.ndarray, b: np.ndarray, lift_m: float, s: np.ndarray) -> np.nda
 
 
 def demonstrate(task: StudyTask, rate_hz: float = 20.0, *, rng: np.random.Generator,
-                noise_m: float = 0.0008, pause_s: float = 0.5) -> Demonstration:
+                noise_m: float = 0.0025, pause_s: float = 0.5) -> Demonstration:
     """One demonstration of ``task``: every primitive in turn, the idle arm still.
 
     The demonstrator follows the task's paths with a per-primitive random offset of the
     via point and goal (``noise_m``) and a random duration (+-15 %), at the paper's 20 Hz.
     """
-    pos = {arm: np.array(p, float) for arm, p in task.start.items()}
+    pos = {arm: np.array(p, float) + rng.normal(0.0, noise_m, 3) for arm, p in task.start.items()}
     track: dict[str, list[np.ndarray]] = {arm: [p.copy()] for arm, p in pos.items()}
     dt = 1.0 / rate_hz
 
@@ -95,7 +95,7 @@ def demonstrate(task: StudyTask, rate_hz: float = 20.0, *, rng: np.random.Genera
         dur = prim.duration_s * rng.uniform(0.85, 1.15)
         n = max(int(round(dur * rate_hz)), 4)
         s = minimum_jerk(np.arange(1, n + 1) * dt / (n * dt))
-        lift = prim.lift_m + rng.normal(0.0, 0.2 * noise_m)
+        lift = prim.lift_m + rng.normal(0.0, 0.5 * noise_m)
         path = bezier(pos[prim.arm], goal, lift, s)
         for k in range(n):
             for arm in track:

@@ -64,10 +64,10 @@ def make_operators(n: int = 8, seed: int = 7) -> list[Operator]:
     rng = np.random.default_rng(seed)
     ops = []
     for i in range(n):
-        bias = rng.normal(0.0, 0.0025, 3)
-        ops.append(Operator(f"user{i + 1}", float(rng.uniform(0.04, 0.10)), float(rng.uniform(8.0, 11.0)),
+        bias = rng.normal(0.0, 0.0015, 3)
+        ops.append(Operator(f"user{i + 1}", float(rng.uniform(0.02, 0.05)), float(rng.uniform(8.0, 11.0)),
                             float(rng.uniform(0.15, 0.35)), tuple(float(b) for b in bias),
-                            float(rng.choice([-1, 1]) * rng.uniform(0.004, 0.010)),
+                            float(rng.choice([-1, 1]) * rng.uniform(0.003, 0.007)),
                             float(rng.uniform(0.75, 1.25)), int(rng.integers(1 << 30))))
     return ops
 

@@ -34,7 +34,11 @@ __all__ = ["METRICS", "build_library", "run_metrics", "run_guidance_study", "SEG
 
 METRICS = ("path_length_m", "workspace_volume_m3", "time_s", "rms_error_m")
 #: Velocity segmentation of the study (demonstrations and live stream).
-SEGMENTATION = {"min_speed_m_s": 0.012, "min_path_length_m": 0.008}
+SEGMENTATION = {"min_speed_m_s": 0.015, "min_path_length_m": 0.008}
+#: Likelihood margin below the training movements [nats per point] for eqs. (9) and (11): users
+#: are less precise than the demonstrators (bias, depth error), and the choice between tasks is
+#: the arg-max of eq. (8); the threshold only rejects movements unlike every task.
+THRESHOLD_MARGIN = 20.0
 
 
 def build_library(n_demos: int = 6, seed: int = 3, tasks: Sequence[str] = tuple(STUDY_TASKS)) -> TaskLibrary:
@@ -47,7 +51,7 @@ def build_library(n_demos: int = 6, seed: int = 3, tasks: Sequence[str] = tuple(
     for name in tasks:
         demos = [demonstrate(STUDY_TASKS[name], rng=rng) for _ in range(n_demos)]
         lib = lib.with_task(train_task(name, demos, segmenter=seg, n_points=20, radius_m=0.002,
-                                       threshold_margin=2.0))
+                                       threshold_margin=THRESHOLD_MARGIN))
     return lib
 
 

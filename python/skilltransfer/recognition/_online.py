@@ -247,8 +247,8 @@ class TaskRecognizer:
         rel = self._relative
         for q in new:
             wf.push(q - self._start_pt[arm] if rel else q)
-        if self.state is not RecognitionState.IDENTIFY:
-            return
+        if self.state is not RecognitionState.IDENTIFY or self.primitive is None:
+            return  # (clustered tasks identify by evidence, not by the next primitive)
         task = self.library[self.task]
         nxt = task.primitives[self.primitive]
         if nxt.arm != arm:
@@ -285,8 +285,8 @@ class TaskRecognizer:
                 self._buf[arm].extend(self._res[arm].push(start))
             return
         if not ev.accepted:
-            if self.state is RecognitionState.IDENTIFY and self.library[self.task].primitives[self.primitive].arm == arm:
-                self._change(RecognitionState.SEARCH, "next movement too short to identify")
+            # "to ignore very small or very short movements" (Section II-A): a twitch changes
+            # nothing, in any state.
             return
         pts = np.asarray(self._buf[arm]) if self._buf[arm] else None
         if self._res[arm].last_point is not None and len(self._buf[arm]) >= 2:

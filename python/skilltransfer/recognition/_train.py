@@ -118,8 +118,8 @@ def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n
             win.append(window_scores(pos, q, window))
     if not win:
         win = [window_scores(pos, s[:, :3], window) for s in seqs]
-    # A window has `window` points: allow each the per-point margin twice over, plus the spread.
-    win_margin = 2.0 * window * threshold_margin + 3.0 * float(np.std(win))
+    # A window has `window` points: the per-point margin for each, plus the spread.
+    win_margin = window * threshold_margin + 3.0 * float(np.std(win))
     t = np.linspace(0.0, 1.0, n_setpoints)
     sp, spc = gmr(model, t)
     lengths = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in raw_points]
