@@ -21,7 +21,7 @@ def test_haptic_guidance_example_runs(tmp_path):
                          text=True, check=True)
     assert "search -> identify" in out.stdout and "identify -> guidance" in out.stdout
     assert "guidance released" in out.stdout
-    assert (tmp_path / "library.json").is_file() and (tmp_path / "library.npz").is_file()
+    assert (tmp_path / "library.json").is_file() and len(list(tmp_path.glob("library.*.npz"))) == 1
 
 
 def test_recognize_cli_train_and_classify(tmp_path, capsys):

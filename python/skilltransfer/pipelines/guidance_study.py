@@ -39,6 +39,11 @@ SEGMENTATION = {"min_speed_m_s": 0.015, "min_path_length_m": 0.008}
 #: are less precise than the demonstrators (bias, depth error), and the choice between tasks is
 #: the arg-max of eq. (8); the threshold only rejects movements unlike every task.
 THRESHOLD_MARGIN = 20.0
+#: Guidance gains of the study: about twice the simulated hand's stiffness (300 N/m), so the pull
+#: is felt clearly, saturated at 4 N so the user can always overpower it (Section II-F).
+DEFAULT_LAW_PARAMS = {"proportional": {"stiffness_n_m": 600.0, "max_force_n": 4.0},
+                      "covariance_scaled": {"stiffness_n_m": 600.0, "max_force_n": 4.0},
+                      "velocity": {"damping_n_s_m": 20.0, "convergence_1_s": 30.0, "max_force_n": 4.0}}
 
 
 def build_library(n_demos: int = 6, seed: int = 3, tasks: Sequence[str] = tuple(STUDY_TASKS)) -> TaskLibrary:
@@ -98,8 +103,7 @@ def run_guidance_study(out_dir: str | pathlib.Path, *, n_users: int = 8, guidanc
     guidance : str
         Name of a registered guidance-law plugin.
     guidance_params : dict, optional
-        Its constructor parameters (default: stiffness 250 N/m, 3 N saturation for
-        ``proportional``).
+        Its constructor parameters (default: :data:`DEFAULT_LAW_PARAMS`).
     rate_hz : float
         Haptic-loop rate of the simulation.
     """
@@ -110,7 +114,7 @@ def run_guidance_study(out_dir: str | pathlib.Path, *, n_users: int = 8, guidanc
     t0 = time.perf_counter()
     lib = build_library(tasks=tasks)
     lib.save(out / "library")
-    params = dict(guidance_params or {})
+    params = dict(guidance_params if guidance_params is not None else DEFAULT_LAW_PARAMS.get(guidance, {}))
     ops = make_operators(n_users, seed)
     report: dict = {"job": "guidance_study", "guidance": guidance, "guidance_params": params,
                     "rate_hz": rate_hz, "users": [o.name for o in ops], "tasks": {}}

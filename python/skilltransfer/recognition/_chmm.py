@@ -299,10 +299,18 @@ def fit_chmm(sequences: Sequence[np.ndarray], n_states: int = 3, *, init: Gaussi
     # (measured 10-100x slower on a loaded 2-core machine), so Baum-Welch runs single-threaded.
     from threadpoolctl import threadpool_limits
 
-    with threadpool_limits(limits=1, user_api="blas"):
-        hmm.fit(X, lengths)
-        post = hmm.predict_proba(X, lengths)
-        total = float(hmm.score(X, lengths))
+    # hmmlearn logs "Model is not converging" for decreases at round-off level (1e-6 relative);
+    # the history is returned in FitInfo instead.
+    hlog = logging.getLogger("hmmlearn.base")
+    level = hlog.level
+    hlog.setLevel(logging.ERROR)
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            hmm.fit(X, lengths)
+            post = hmm.predict_proba(X, lengths)
+            total = float(hmm.score(X, lengths))
+    finally:
+        hlog.setLevel(level)
     mon = hmm.monitor_
     if require_convergence and not mon.converged:
         raise NotConvergedError(f"Baum-Welch: not converged after {n_iter} iterations "

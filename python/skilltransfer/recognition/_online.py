@@ -24,6 +24,7 @@ Every change of state is kept in :attr:`TaskRecognizer.events` and logged (``log
 
 from __future__ import annotations
 
+import copy
 import enum
 import logging
 import math
@@ -163,6 +164,8 @@ class TaskRecognizer:
         self._n: dict[str, int] = {}
         self._progress = 0.0
         self._t = 0.0
+        self._laws: dict[str, object] = {}  # one stateful law per arm (copies of ``guidance``)
+        self._law_set: dict[str, object] = {}
 
     def _arm(self, arm: str) -> None:
         if arm not in self._seg:
@@ -179,8 +182,6 @@ class TaskRecognizer:
         _log.info("t=%.3f s: %s -> %s (task %s, primitive %s): %s", self._t, self.state.value,
                   new.value, task, primitive, reason)
         self.state, self.task, self.primitive = new, task, primitive
-        if new is RecognitionState.GUIDANCE and self.guidance is not None:
-            self.guidance.reset(self._setpoints(task, primitive))
 
     def _setpoints(self, task: str, i: int):
         key = (task, i)
@@ -227,15 +228,28 @@ class TaskRecognizer:
     def _force(self, arm: str, t_s: float, x: np.ndarray) -> np.ndarray:
         if self.state is not RecognitionState.GUIDANCE or self.guidance is None:
             return np.zeros(3)
-        p = self.library[self.task].primitives[self.primitive]
-        if p.arm != arm:
-            return np.zeros(3)
-        sps = self._setpoints(self.task, self.primitive)
-        d = np.einsum("ij,ij->i", sps.positions - x, sps.positions - x)
-        self._progress = float(np.argmin(d)) / max(len(d) - 1, 1)
+        prims = self.library[self.task].primitives
+        i = self.primitive
+        if prims[i].arm != arm:
+            # The other instrument is held on its own path: its last primitive before the
+            # current one (or, before its first, the next one it will perform).
+            before = [j for j in range(i) if prims[j].arm == arm]
+            after = [j for j in range(i + 1, len(prims)) if prims[j].arm == arm]
+            if not before and not after:
+                return np.zeros(3)
+            i = before[-1] if before else after[0]
+        sps = self._setpoints(self.task, i)
+        if i == self.primitive:
+            d = np.einsum("ij,ij->i", sps.positions - x, sps.positions - x)
+            self._progress = float(np.argmin(d)) / max(len(d) - 1, 1)
         prev = self._prev.get(arm)
         v = np.zeros(3) if prev is None or t_s <= prev[0] else (x - prev[1]) / (t_s - prev[0])
-        return self.guidance.tick(t_s, x, v, sps)
+        # A shallow copy per extra arm: reset() below rebuilds its per-set caches.
+        law = self._laws.setdefault(arm, self.guidance if not self._laws else copy.copy(self.guidance))
+        if self._law_set.get(arm) is not sps:
+            law.reset(sps)
+            self._law_set[arm] = sps
+        return law.tick(t_s, x, v, sps)
 
     def _on_moving(self, arm: str, x: np.ndarray) -> None:
         new = self._res[arm].push(x)

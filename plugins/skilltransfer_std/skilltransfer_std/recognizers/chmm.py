@@ -46,6 +46,9 @@ class ChmmRecognizer(Recognizer):
         Velocity segmentation.
     evidence_margin : float
         Online, clustered tasks: log-score lead that identifies a task.
+    threshold_margin : float
+        Margin [nats per point] below the training movements' likelihoods for the thresholds of
+        eqs. (9) and (11).
     arms : sequence of str, optional
         Arms to use (default: every arm of the first demonstration).
     """
@@ -55,7 +58,8 @@ class ChmmRecognizer(Recognizer):
     def __init__(self, structure: str = "auto", frame: str = "relative", n_states: int = 3,
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
-                 evidence_margin: float = 20.0, arms: Sequence[str] | None = None,
+                 evidence_margin: float = 20.0, threshold_margin: float = 10.0,
+                 arms: Sequence[str] | None = None,
                  library: TaskLibrary | None = None) -> None:
         if structure not in ("auto", "ordered", "clustered"):
             raise InvalidInputError(f"structure: expected auto, ordered or clustered, got {structure!r}")
@@ -68,6 +72,7 @@ class ChmmRecognizer(Recognizer):
                            "min_path_length_m": float(min_path_length_m),
                            "smoothing_samples": int(smoothing_samples)}
         self.evidence_margin = float(evidence_margin)
+        self.threshold_margin = float(threshold_margin)
         self.arms = list(arms) if arms is not None else None
         self.library_ = library if library is not None else TaskLibrary()
 
@@ -88,7 +93,7 @@ class ChmmRecognizer(Recognizer):
             structure = "ordered" if len(sigs) == 1 and len(demonstrations) >= 2 else "clustered"
         model = train_task(task, demonstrations, structure=structure, segmenter=seg, arms=self.arms,
                            n_states=self.n_states, n_points=self.n_points, frame=self.frame,
-                           n_clusters=self.n_clusters)
+                           n_clusters=self.n_clusters, threshold_margin=self.threshold_margin)
         self.library_ = self.library_.with_task(model)
         return self
 

@@ -1,0 +1,52 @@
+"""The recognize CLI on real JIGSAWS kinematics (skipped without the data).
+
+Set SKILLTRANSFER_JIGSAWS_DIR to an unpacked copy, or leave the archives in
+../shared/data/jigsaws/ (they are unpacked into a temporary folder, never into the repo).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import tarfile
+
+import pytest
+
+from skilltransfer.cli import main
+
+ARCHIVES = pathlib.Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "jigsaws"
+
+
+@pytest.fixture(scope="module")
+def jigsaws(tmp_path_factory) -> pathlib.Path:
+    env = os.environ.get("SKILLTRANSFER_JIGSAWS_DIR")
+    if env and pathlib.Path(env, "Suturing").is_dir():
+        return pathlib.Path(env)
+    names = ("Needle_Passing.tar.xz", "Suturing.tar.xz")
+    if not all((ARCHIVES / n).is_file() for n in names):
+        pytest.skip("JIGSAWS data not found: set SKILLTRANSFER_JIGSAWS_DIR to an unpacked copy "
+                    "or provide ../shared/data/jigsaws/*.tar.xz")
+    out = tmp_path_factory.mktemp("jigsaws")
+    for n in names:
+        with tarfile.open(ARCHIVES / n, "r:xz") as tf:
+            tf.extractall(out, filter="data")
+    return out
+
+
+def test_train_two_tasks_and_classify_an_unseen_surgeon(jigsaws, tmp_path, capsys):
+    kin = "kinematics/AllGestures"
+    lib = str(tmp_path / "lib")
+    train = {"Needle_Passing": ["B001", "C004", "E001"], "Suturing": ["B002", "C001", "E002"]}
+    for task, trials in train.items():
+        files = [str(jigsaws / task / kin / f"{task}_{t}.txt") for t in trials]
+        assert main(["recognize", "train", "--task", task, *files, "--out", lib]) == 0
+    capsys.readouterr()
+    test = str(jigsaws / "Suturing" / kin / "Suturing_F001.txt")
+    assert main(["recognize", "classify", lib, test, "--json", "--online"]) == 0
+    res = json.loads(capsys.readouterr().out)
+    assert set(res["loglik"]) == {"Needle_Passing", "Suturing"}
+    assert all(math.isfinite(v) for v in res["loglik"].values())
+    assert res["task"] == max(res["loglik"], key=res["loglik"].get)
+    assert "identified_at_s" in res
