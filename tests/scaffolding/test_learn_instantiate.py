@@ -9,7 +9,7 @@ import pytest
 from _knot_fixture import SYNC_ROTVEC, SYNC_SCALE, SYNC_T, approach_path, make_demo
 from scipy.spatial.transform import Rotation
 from skilltransfer.errors import InvalidInputError
-from skilltransfer.scaffolding import instantiate_task, learn_task, load_template
+from skilltransfer.scaffolding import UnplannedSectionError, instantiate_task, learn_task, load_template
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 SHIFT = np.array([0.03, -0.01, 0.0])
@@ -109,7 +109,7 @@ def test_chunk_sections_are_continuous(instantiated):
     assert kinds <= {"direct", "hold"} and "direct" in kinds
 
 
-def test_planner_is_used_for_chunk_sections_and_failures_fall_back(learned):
+def test_planner_is_used_for_chunk_sections_and_failures_are_errors(learned):
     calls = []
 
     def planner(a, b, arm, max_time):
@@ -126,9 +126,19 @@ def test_planner_is_used_for_chunk_sections_and_failures_fall_back(learned):
     def broken(a, b, arm, max_time):
         raise InvalidInputError("no path")
 
-    out = instantiate_task(learned.knowledge_base, planner=broken)
-    direct = [t for t in out.transitions if t["kind"] == "direct"]
-    assert direct and all(t["planner_error"] == "no path" for t in direct)
+    # No path is an error naming the section, not a silent straight line through the organ.
+    with pytest.raises(UnplannedSectionError, match=r"chunk section of arm '\w+' before tasklet '\w+' .*"
+                                                    r"found no path \(no path\).*--allow-unplanned") as err:
+        instantiate_task(learned.knowledge_base, planner=broken)
+    assert err.value.section["planner_error"] == "no path"
+    # Allowed explicitly, every section is listed as unplanned.
+    out = instantiate_task(learned.knowledge_base, planner=broken, allow_unplanned=True)
+    moves = [t for t in out.transitions if t["kind"] != "hold"]
+    assert moves and out.unplanned == moves
+    assert all(t["planner_error"] == "no path" and len(t["start"]) == 3 for t in out.unplanned)
+    # Without a planner the sections are direct by request, none is "unplanned".
+    plain = instantiate_task(learned.knowledge_base)
+    assert plain.unplanned == [] and {t["kind"] for t in plain.transitions} <= {"direct", "hold"}
 
 
 def test_unknown_frame_is_an_error(learned):
@@ -141,5 +151,5 @@ def test_malformed_features_are_a_clean_error(learned):
 
     kb = copy.deepcopy(learned.knowledge_base)
     del kb.features["pull_needle"]["end"]
-    with pytest.raises(InvalidInputError, match="tasklet 'pull_needle': features incomplete"):
+    with pytest.raises(InvalidInputError, match=r"tasklet 'pull_needle': features: no 'end' \(features are \["):
         instantiate_task(kb)

@@ -17,9 +17,13 @@ third party's package.
 from __future__ import annotations
 
 from .base import GuidanceLaw, Segment, Segmenter, Tasklet
+from .tasklet import Conditions, FeatureOutlier, ViaPoint
 from .registry import KINDS, PluginFailure, Registry, get, get_registry, names
 
 __all__ = [
+    "Conditions",
+    "FeatureOutlier",
+    "ViaPoint",
     "KINDS",
     "GuidanceLaw",
     "PluginFailure",

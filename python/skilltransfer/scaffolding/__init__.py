@@ -45,7 +45,7 @@ from ._geometry import (
                         resample_uniform_time,
                         similarity_transform,
 )
-from ._instantiate import InstantiatedTask, instantiate_task, minimum_jerk_transition
+from ._instantiate import InstantiatedTask, UnplannedSectionError, instantiate_task, minimum_jerk_transition
 from ._knowledge import FORMAT_VERSION, KnowledgeBase, KnowledgeBaseError, kb_paths
 from ._learn import (
                         DemoOutcome,
@@ -89,6 +89,7 @@ __all__ = [
                         "TaskTemplate",
                         "TaskletSpec",
                         "TemplateError",
+                        "UnplannedSectionError",
                         "decompose",
                         "demo_frames",
                         "detect_arm_events",

@@ -6,6 +6,7 @@ extraction by the tasklets; several demonstrations of one task are merged in the
 
 from __future__ import annotations
 
+import os
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -15,7 +16,8 @@ import numpy as np
 
 from ..demonstration import Demonstration
 from ..errors import InvalidInputError, PluginError, SkillTransferError
-from ..plugins import Tasklet, get_registry
+from ..plugins import FeatureOutlier, Tasklet, get_registry
+from ..plugins.tasklet import check_tasklet_class
 from ._decomposition import (
     Decomposition,
     DemonstrationRejected,
@@ -33,6 +35,8 @@ __all__ = [
     "LearnResult",
     "demo_frames",
     "demo_name",
+    "describe_tasklet",
+    "reworded",
     "learn_task",
     "make_tasklet",
     "process_demonstration",
@@ -43,9 +47,12 @@ __all__ = [
 class DemoOutcome:
     """What happened to one demonstration.
 
-    ``accepted`` demonstrations carry their ``features`` (tasklet id -> features); rejected ones
-    name the ``tasklet`` that found no instance (None if the whole recording was unusable) and
-    the ``reason``.
+    ``name`` is the file the demonstration came from where there is one (``learn_task`` given
+    paths, ``skilltransfer learn``), else the name passed in or the metadata's. ``accepted``
+    demonstrations carry their ``features`` (tasklet id -> features); rejected ones name the
+    ``tasklet`` that found no instance or whose ``merge_features`` rejected them as an outlier
+    (None when the recording itself was unusable: unreadable, an arm missing, ...) and the
+    ``reason``.
     """
 
     name: str
@@ -65,6 +72,15 @@ class DemoOutcome:
             out.update(tasklet=self.tasklet, reason=self.reason)
         return out
 
+    @property
+    def verdict(self) -> str:
+        """One line for progress output: ``accepted``, ``REJECTED at tasklet 'x': why`` or
+        ``REJECTED (the recording): why``."""
+        if self.accepted:
+            return "accepted"
+        where = f"at tasklet {self.tasklet!r}" if self.tasklet else "(the recording)"
+        return f"REJECTED {where}: {self.reason}"
+
 
 @dataclass
 class LearnResult:
@@ -72,6 +88,8 @@ class LearnResult:
 
     knowledge_base: KnowledgeBase | None
     outcomes: list[DemoOutcome]
+    #: The demonstration behind each outcome (None for a file that could not be read).
+    demonstrations: list[Demonstration | None] = field(default_factory=list)
 
     @property
     def accepted(self) -> list[DemoOutcome]:
@@ -83,16 +101,68 @@ class LearnResult:
 
 
 def make_tasklet(template: TaskTemplate, tasklet_id: str) -> Tasklet:
-    """The tasklet plugin of ``tasklet_id`` constructed with the template's params."""
+    """The tasklet plugin of ``tasklet_id`` constructed with the template's params.
+
+    Raises
+    ------
+    InvalidInputError
+        Params the plugin's constructor does not take or rejects, or a template that does not
+        fit the plugin (``follows`` missing for a tasklet that needs a reference).
+    PluginError
+        The plugin cannot be loaded, breaks the Tasklet contract, or its constructor fails with
+        anything but a :class:`SkillTransferError` (a bug; the message names the plugin).
+    """
     spec = template[tasklet_id]
     reg = get_registry()
+    cls = reg.get("tasklets", spec.type)
+    check_tasklet_class(cls)
+    if cls.needs_reference and not spec.follows:
+        raise InvalidInputError(f"tasklet {spec.id!r}: type {spec.type!r} follows another arm's primitive; "
+                                "the template must name it with follows = \"<tasklet id>\"")
     try:
-        return reg.create("tasklets", spec.type, **dict(spec.params))
+        import inspect
+
+        inspect.signature(cls).bind(**dict(spec.params))
     except TypeError as exc:
         raise InvalidInputError(f"tasklet {spec.id!r}: bad params for type {spec.type!r} ({exc})") from None
+    except ValueError:  # pragma: no cover - no signature to check
+        pass
+    try:
+        return cls(**dict(spec.params))
+    except SkillTransferError as exc:
+        raise InvalidInputError(f"tasklet {spec.id!r}: bad params for type {spec.type!r} ({exc})") from None
+    except Exception as exc:
+        raise PluginError(f"{_describe(cls, spec.type)} (tasklet {spec.id!r}): constructor raised "
+                          f"{type(exc).__name__}: {exc} (a bug in the plugin)") from exc
+
+
+def _describe(cls: type, type_name: str) -> str:
+    try:
+        dist = get_registry().distribution_of("tasklets", type_name)
+    except SkillTransferError:
+        dist = "?"
+    return f"tasklet plugin {type_name!r} ({cls.__module__}.{cls.__qualname__} from {dist})"
+
+
+def reworded(exc: SkillTransferError, message: str) -> SkillTransferError:
+    """An error of the same class as ``exc`` with ``message`` (InvalidInputError where that
+    class takes other constructor arguments)."""
+    try:
+        return type(exc)(message)
+    except Exception:  # noqa: BLE001 - a subclass with its own signature
+        return InvalidInputError(message)
+
+
+def describe_tasklet(template: TaskTemplate, tasklet_id: str, tasklet: Tasklet) -> str:
+    """``tasklet plugin 'planar' (module.Class from distribution), tasklet 'wind_loop'`` for
+    error messages about a plugin's misbehaviour."""
+    spec = template[tasklet_id]
+    return f"{_describe(type(tasklet), spec.type)}, tasklet {spec.id!r}"
 
 
 def demo_name(demo: Demonstration, index: int) -> str:
+    """Report name of a demonstration given as an object: metadata ``name``/``trial``, else
+    ``demo_###`` (demonstrations read from files are named by the file instead)."""
     m = demo.metadata
     for key in ("name", "trial"):
         if m.get(key) not in (None, ""):
@@ -122,14 +192,27 @@ def process_demonstration(template: TaskTemplate, demo: Demonstration, *, name: 
     """Detect events, smooth, decompose and extract features of one demonstration.
 
     Never raises for a demonstration that is no instance of the template: the outcome is then
-    rejected with the tasklet and the reason. Programming errors inside plugins are reported as
-    rejections too (with the exception type), so one odd recording cannot stop a batch.
+    rejected with the tasklet and the reason. An unexpected exception in the core's own steps
+    (events, smoothing, decomposition) on an odd recording is a rejection too ("internal
+    error"), so one recording cannot stop a batch.
+
+    Raises
+    ------
+    PluginError
+        A tasklet plugin raised anything but a :class:`SkillTransferError` in
+        ``extract_features`` or returned something other than a dict of features: a bug in the
+        plugin, not the demonstration's fault. The message names the plugin, the tasklet and
+        the demonstration; the original exception is chained (``__cause__``).
     """
     t0 = _time.perf_counter()
     out = DemoOutcome(name=name, accepted=False)
     try:
         if not isinstance(demo, Demonstration):
             raise DemonstrationRejected(None, f"expected a Demonstration, got {type(demo).__name__}")
+        missing = [a for a in template.arms if a not in demo.arms]
+        if missing:
+            raise DemonstrationRejected(None, f"the recording has no arm {' or '.join(map(repr, missing))} "
+                                              f"(the template needs {list(template.arms)}; it has {demo.arm_names})")
         if smoothing is None:
             smoothing = SmoothingConfig(**dict(template.smoothing)) if template.smoothing else SmoothingConfig()
         out.events = detect_events(demo, template.events)
@@ -148,10 +231,21 @@ def process_demonstration(template: TaskTemplate, demo: Demonstration, *, name: 
             ref = None
             if spec.follows:
                 ref = {**feats[spec.follows], "recording": recs[spec.follows]}
+            tl = tls[spec.id]
             try:
-                feats[spec.id] = tls[spec.id].extract_features(rec, reference=ref)
+                f = tl.extract_features(rec, reference=ref)
+            except PluginError:
+                raise
             except SkillTransferError as exc:
                 raise DemonstrationRejected(spec.id, str(exc)) from None
+            except Exception as exc:
+                raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: extract_features raised "
+                                  f"{type(exc).__name__}: {exc} on demonstration {name!r} (a bug in the "
+                                  "plugin; the demonstration is not counted as rejected)") from exc
+            if not isinstance(f, Mapping) or not all(isinstance(k, str) for k in f):
+                raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: extract_features returned "
+                                  f"{type(f).__name__}, not a dict with str keys")
+            feats[spec.id] = dict(f)
         out.features = feats
         out.accepted = True
     except DemonstrationRejected as exc:
@@ -171,7 +265,45 @@ def _mean_std(values: Sequence[float]) -> tuple[float, float]:
     return (float(a.mean()), float(a.std())) if a.size else (0.0, 0.0)
 
 
-def learn_task(template: TaskTemplate, demos: Sequence[Demonstration], *,
+def _merge_all(template: TaskTemplate, tasklets: Mapping[str, Tasklet], accepted: Sequence[DemoOutcome]
+               ) -> tuple[dict[str, dict[str, Any]], tuple[str, int, str] | None]:
+    """Merged features per tasklet, or the first outlier found: (tasklet id, index, reason)."""
+    features: dict[str, dict[str, Any]] = {}
+    for spec in template.tasklets:
+        tl = tasklets[spec.id]
+        per_demo = [o.features[spec.id] for o in accepted]
+        try:
+            merged = tl.merge_features(per_demo)
+        except FeatureOutlier as exc:
+            if not 0 <= exc.index < len(per_demo):
+                raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: merge_features raised "
+                                  f"FeatureOutlier for index {exc.index}, but it got {len(per_demo)} "
+                                  "feature sets") from exc
+            return features, (spec.id, exc.index, exc.reason)
+        except PluginError:
+            raise
+        except SkillTransferError as exc:
+            raise reworded(exc, f"tasklet {spec.id!r}: merge_features: {exc}") from exc
+        except Exception as exc:
+            raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: merge_features raised "
+                              f"{type(exc).__name__}: {exc} (a bug in the plugin)") from exc
+        if not isinstance(merged, Mapping):
+            raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: merge_features returned "
+                              f"{type(merged).__name__}, not a dict")
+        features[spec.id] = dict(merged)
+    return features, None
+
+
+def _read(path: str | os.PathLike[str]) -> Demonstration | DemoOutcome:
+    from ..io import load_demonstration
+
+    try:
+        return load_demonstration(path)
+    except SkillTransferError as exc:
+        return DemoOutcome(name=str(path), accepted=False, reason=f"cannot read: {exc}")
+
+
+def learn_task(template: TaskTemplate, demos: Sequence[Demonstration | str | os.PathLike[str]], *,
                smoothing: SmoothingConfig | None = None,
                names: Sequence[str] | None = None,
                progress: Callable[[int, int, DemoOutcome], None] | None = None) -> LearnResult:
@@ -180,52 +312,91 @@ def learn_task(template: TaskTemplate, demos: Sequence[Demonstration], *,
     Parameters
     ----------
     template : TaskTemplate
-    demos : sequence of Demonstration
+    demos : sequence of Demonstration or path
+        Demonstrations, or files to read (``.npz``, ``.csv``, JIGSAWS ``.txt``); a file that
+        cannot be read is rejected ("cannot read: ...") like one that is no instance of the
+        task.
     smoothing : SmoothingConfig, optional
     names : sequence of str, optional
-        Names used in the report (default: metadata ``trial``/``name`` or ``demo_###``).
+        Names used in the report. Default: the file for a path, else metadata ``name``/``trial``
+        or ``demo_###``.
     progress : callable, optional
         Called as ``progress(i, n, outcome)`` after each demonstration.
 
     Returns
     -------
     LearnResult
-        ``knowledge_base`` is None when no demonstration was accepted.
+        ``knowledge_base`` is None when no demonstration was accepted. A demonstration whose
+        features a tasklet's ``merge_features`` rejected as an outlier
+        (:class:`~skilltransfer.plugins.FeatureOutlier`) is rejected, naming that tasklet.
+
+    Raises
+    ------
+    PluginError
+        A tasklet plugin failed with anything but a :class:`SkillTransferError` (a bug); the
+        message names the plugin and the tasklet.
     """
     tasklets = {t.id: make_tasklet(template, t.id) for t in template.tasklets}
+    if names is not None and len(names) != len(demos):
+        raise InvalidInputError(f"names: {len(names)} names for {len(demos)} demonstrations")
     outcomes = []
+    loaded: list[Demonstration | None] = []
     for i, demo in enumerate(demos):
-        nm = names[i] if names is not None else (demo_name(demo, i) if isinstance(demo, Demonstration) else f"demo_{i:03d}")
-        o = process_demonstration(template, demo, name=nm, smoothing=smoothing, tasklets=tasklets)
+        is_path = isinstance(demo, (str, os.PathLike))
+        if names is not None:
+            nm = names[i]
+        elif is_path:
+            nm = str(demo)
+        else:
+            nm = demo_name(demo, i) if isinstance(demo, Demonstration) else f"demo_{i:03d}"
+        item = _read(demo) if is_path else demo
+        if isinstance(item, DemoOutcome):
+            o = item
+            o.name = nm
+            loaded.append(None)
+        else:
+            o = process_demonstration(template, item, name=nm, smoothing=smoothing, tasklets=tasklets)
+            loaded.append(item if isinstance(item, Demonstration) else None)
         outcomes.append(o)
         if progress is not None:
             progress(i, len(demos), o)
     accepted = [o for o in outcomes if o.accepted]
+    features: dict[str, dict[str, Any]] = {}
+    while accepted:
+        features, outlier = _merge_all(template, tasklets, accepted)
+        if outlier is None:
+            break
+        tid, index, reason = outlier
+        o = accepted[index]
+        o.accepted, o.tasklet, o.reason = False, tid, f"outlier among the demonstrations: {reason}"
+        accepted = [o for o in outcomes if o.accepted]
     if not accepted:
         return LearnResult(None, outcomes)
-    features: dict[str, dict[str, Any]] = {}
     demo_features: dict[str, list[dict[str, Any]]] = {}
     timing: dict[str, dict[str, float]] = {}
     for spec in template.tasklets:
-        per_demo = [o.features[spec.id] for o in accepted]
-        demo_features[spec.id] = per_demo
-        features[spec.id] = tasklets[spec.id].merge_features(per_demo)
+        demo_features[spec.id] = [o.features[spec.id] for o in accepted]
         durs = [o.decomposition.primitives[spec.id].duration for o in accepted]  # type: ignore[union-attr]
         chunks = [chunk_durations(o.decomposition)[spec.id] for o in accepted]  # type: ignore[arg-type]
         d, ds = _mean_std(durs)
         c, cs = _mean_std(chunks)
         timing[spec.id] = {"duration_s": d, "duration_s_std": ds, "chunk_before_s": c, "chunk_before_s_std": cs}
     reg = get_registry()
-    general = {}
+    general: dict[str, dict[str, str]] = {}
     for spec in template.tasklets:
-        cls = type(tasklets[spec.id])
-        gen = getattr(tasklets[spec.id], "generator_used", None)
+        tl = tasklets[spec.id]
+        cls = type(tl)
+        try:
+            label = tl.generator_label()
+        except Exception as exc:
+            raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: generator_label() raised "
+                              f"{type(exc).__name__}: {exc}") from exc
+        if not isinstance(label, str) or not label:
+            raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: generator_label() must return a "
+                              f"non-empty str, got {label!r}")
         general.setdefault(spec.type, {"class": f"{cls.__module__}.{cls.__qualname__}",
                                        "distribution": reg.distribution_of("tasklets", spec.type),
-                                       "generator": gen or {"linear": "minimum-jerk line",
-                                                            "force": "minimum-jerk line + force limit",
-                                                            "synchronized": "similarity transform of the reference"}
-                                       .get(spec.type, cls.__name__)})
+                                       "generator": label})
     from .. import __version__
 
     kb = KnowledgeBase(template=template, features=features, demo_features=demo_features, timing=timing,
@@ -233,4 +404,4 @@ def learn_task(template: TaskTemplate, demos: Sequence[Demonstration], *,
                        info={"skilltransfer_version": __version__,
                              "created_utc": _time.strftime("%Y-%m-%dT%H:%M:%SZ", _time.gmtime()),
                              "n_demonstrations": len(outcomes), "n_accepted": len(accepted)})
-    return LearnResult(kb, outcomes)
+    return LearnResult(kb, outcomes, loaded)

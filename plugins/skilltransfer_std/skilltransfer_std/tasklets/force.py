@@ -15,7 +15,8 @@ import numpy as np
 from skilltransfer import ArmRecording
 from skilltransfer._validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
-from skilltransfer.plugins import Tasklet
+from skilltransfer.plugins import Conditions, Tasklet
+from skilltransfer.plugins.tasklet import feature_array
 
 from skilltransfer.timing import minimum_jerk, sample_clock
 
@@ -39,10 +40,13 @@ class ForceTasklet(Tasklet):
 
     Instantiation moves along the line with a minimum-jerk time law and emits a ``force`` stream:
     the commanded force set-point, the demonstrated profile along the max-force direction,
-    clipped so that its magnitude never exceeds ``max_force_N`` (the force limit).
+    clipped so that its magnitude never exceeds ``max_force_N`` (the force limit). Conditions
+    ``start`` and ``goal`` (world frame) replace the learned end points.
     """
 
     name = "force"
+    generator = "minimum-jerk line + force limit"
+    conditions_supported = frozenset({"start", "goal"})
 
     def __init__(self, min_force_N: float = 0.2) -> None:
         self.min_force_N = check_positive(min_force_N, "min_force_N")
@@ -68,11 +72,11 @@ class ForceTasklet(Tasklet):
         return {"start": p[0].copy(), "end": p[-1].copy(), "duration_s": primitive.duration,
                 "max_force": F[i].copy(), "max_force_N": float(mag[i]), "force_profile": profile}
 
-    def instantiate(self, features: Mapping[str, Any], T_world_task: np.ndarray,
-                    rate_hz: float) -> ArmRecording:
-        start = check_array(features["start"], "features.start", shape=(3,))
-        end = check_array(features["end"], "features.end", shape=(3,))
-        fmax = check_array(features["max_force"], "features.max_force", shape=(3,))
+    def instantiate(self, features: Mapping[str, Any], T_world_task: np.ndarray, rate_hz: float, *,
+                    conditions: Conditions | None = None, reference: ArmRecording | None = None) -> ArmRecording:
+        start = feature_array(features, "start", shape=(3,))
+        end = feature_array(features, "end", shape=(3,))
+        fmax = feature_array(features, "max_force", shape=(3,))
         norm = float(np.linalg.norm(fmax))
         # The limit is the (mean) demonstrated peak magnitude; the direction that of max_force.
         limit = float(features.get("max_force_N", norm))
@@ -80,13 +84,16 @@ class ForceTasklet(Tasklet):
             raise InvalidInputError(f"features.max_force_N: expected a finite value >= 0, got {limit!r}")
         profile = check_array(features.get("force_profile", np.ones(PROFILE_SAMPLES)),
                               "features.force_profile", ndim=1)
-        duration = check_positive(features["duration_s"], "features.duration_s")
+        duration = check_positive(features.get("duration_s"), "features.duration_s")
         T = check_array(T_world_task, "T_world_task", shape=(4, 4))
         t = sample_clock(duration, check_positive(rate_hz, "rate_hz"))
         s = minimum_jerk(t / duration)
-        p_task = start + s[:, None] * (end - start)
+        R = T[:3, :3]
+        a, b = start @ R.T + T[:3, 3], end @ R.T + T[:3, 3]
+        if conditions is not None:
+            a = a if conditions.start is None else conditions.start
+            b = b if conditions.goal is None else conditions.goal
         direction = fmax / norm if norm > 0 else np.zeros(3)
         mag = np.interp(t / duration, np.linspace(0, 1, len(profile)), profile) * limit
         f_task = np.clip(mag, 0.0, limit)[:, None] * direction
-        R = T[:3, :3]
-        return ArmRecording(time=t, position=p_task @ R.T + T[:3, 3], force=f_task @ R.T)
+        return ArmRecording(time=t, position=a + s[:, None] * (b - a), force=f_task @ R.T)

@@ -17,7 +17,8 @@ import numpy as np
 from skilltransfer import ArmRecording
 from skilltransfer._validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
-from skilltransfer.plugins import Tasklet
+from skilltransfer.plugins import Conditions, Tasklet
+from skilltransfer.plugins.tasklet import feature_array
 from skilltransfer.scaffolding import fit_plane, resample_uniform_time
 
 from skilltransfer.timing import sample_clock
@@ -54,8 +55,6 @@ class PlanarTasklet(Tasklet):
     (for the fluid engine) its scalar metrics (deviation from the stirring path, solver stats).
     """
 
-    last_info: dict[str, Any] | None = None
-
     name = "planar"
 
     def __init__(self, max_mse_m2: float = 1.5e-3 ** 2, n_points: int = 64,
@@ -73,9 +72,13 @@ class PlanarTasklet(Tasklet):
 
     @property
     def generator_used(self) -> str:
+        """``"fluid"`` or ``"spline"``: what ``generator`` resolves to on this installation."""
         if self.generator == "auto":
             return "fluid" if fluid_available() else "spline"
         return self.generator
+
+    def generator_label(self) -> str:
+        return self.generator_used
 
     def extract_features(self, primitive: ArmRecording,
                          reference: Mapping[str, Any] | None = None) -> dict[str, Any]:
@@ -96,13 +99,13 @@ class PlanarTasklet(Tasklet):
         return {"plane": fit.coefficients, "mse_m2": fit.mse_m2, "points": pts,
                 "duration_s": primitive.duration}
 
-    def instantiate(self, features: Mapping[str, Any], T_world_task: np.ndarray,
-                    rate_hz: float) -> ArmRecording:
-        pts = check_array(features["points"], "features.points", ndim=2)
+    def instantiate(self, features: Mapping[str, Any], T_world_task: np.ndarray, rate_hz: float, *,
+                    conditions: Conditions | None = None, reference: ArmRecording | None = None) -> ArmRecording:
+        pts = feature_array(features, "points", ndim=2)
         if pts.shape[1] != 3 or len(pts) < 4:
             raise InvalidInputError(f"features.points: expected shape (n >= 4, 3), got {pts.shape}")
-        plane = check_array(features["plane"], "features.plane", shape=(3,))
-        duration = check_positive(features["duration_s"], "features.duration_s")
+        plane = feature_array(features, "plane", shape=(3,))
+        duration = check_positive(features.get("duration_s"), "features.duration_s")
         T = check_array(T_world_task, "T_world_task", shape=(4, 4))
         rate = check_positive(rate_hz, "rate_hz")
         time_pts = np.linspace(0.0, duration, len(pts))

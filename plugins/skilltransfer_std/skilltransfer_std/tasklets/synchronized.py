@@ -18,7 +18,8 @@ import numpy as np
 from skilltransfer import ArmRecording
 from skilltransfer._validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
-from skilltransfer.plugins import Tasklet
+from skilltransfer.plugins import Conditions, Tasklet
+from skilltransfer.plugins.tasklet import feature_array, feature_scalar
 from skilltransfer.scaffolding import (
     project_to_rotation,
     resample_uniform_time,
@@ -43,6 +44,7 @@ class SynchronizedTasklet(Tasklet):
 
     name = "synchronized"
     needs_reference = True
+    generator = "similarity transform of the reference"
 
     def __init__(self, n_points: int = 64, max_rms_m: float = 0.004) -> None:
         if int(n_points) < 3:
@@ -87,13 +89,13 @@ class SynchronizedTasklet(Tasklet):
         out["rotation"] = project_to_rotation(out["rotation"])
         return out
 
-    def instantiate(self, features: Mapping[str, Any], T_world_task: np.ndarray, rate_hz: float,
-                    reference: ArmRecording | None = None) -> ArmRecording:
+    def instantiate(self, features: Mapping[str, Any], T_world_task: np.ndarray, rate_hz: float, *,
+                    conditions: Conditions | None = None, reference: ArmRecording | None = None) -> ArmRecording:
         if reference is None:
             raise InvalidInputError("synchronized tasklet: instantiate needs the reference's trajectory")
-        f = float(features["scale"])
-        R = check_array(features["rotation"], "features.rotation", shape=(3, 3))
-        t = check_array(features["translation"], "features.translation", shape=(3,))
+        f = feature_scalar(features, "scale", positive=True)
+        R = feature_array(features, "rotation", shape=(3, 3))
+        t = feature_array(features, "translation", shape=(3,))
         T = check_array(T_world_task, "T_world_task", shape=(4, 4))
         check_positive(rate_hz, "rate_hz")
         # Reference (world) -> task frame -> similarity -> world.
