@@ -35,6 +35,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="trajectory file to write (.npz, or .csv)")
     p.add_argument("--plan", action="store_true",
                    help="plan chunk sections with skilltransfer.sim (four-arm scene) instead of direct lines")
+    p.add_argument("--allow-unplanned", action="store_true",
+                   help="with --plan: connect a chunk section the planner finds no path for by a straight line "
+                        "(it may pass through obstacles) instead of failing; such sections are listed under "
+                        "'unplanned' in the output")
     p.add_argument("--plot", metavar="PNG", help="also write a 3-D plot of the trajectory")
     p.set_defaults(func=run)
 
@@ -55,7 +59,8 @@ def run(args: argparse.Namespace) -> int:
         if plan is None:
             raise InvalidInputError(f"--plan: {note}")
         planner = _planner_from_sim(plan, "four_arm", rate_hz=args.rate)
-    inst = instantiate_task(kb, frames, rate_hz=args.rate, planner=planner)
+    inst = instantiate_task(kb, frames, rate_hz=args.rate, planner=planner,
+                            allow_unplanned=args.allow_unplanned)
     out = pathlib.Path(args.out)
     written = save_demonstration_csv(inst.trajectory, out) if out.suffix.lower() == ".csv" \
         else save_demonstration(inst.trajectory, out)
@@ -70,7 +75,12 @@ def run(args: argparse.Namespace) -> int:
     summary = {"task": kb.template.name, "trajectory": str(written), "rate_hz": args.rate,
                "duration_s": inst.trajectory.duration, "arms": inst.trajectory.arm_names,
                "frames": inst.trajectory.metadata["frames"], "schedule": inst.schedule,
-               "transitions": sorted({t["kind"] for t in inst.transitions})}
+               "transitions": sorted({t["kind"] for t in inst.transitions}),
+               "unplanned": [{k: t[k] for k in ("arm", "before", "t_start", "t_end", "start", "goal", "planner_error")}
+                             for t in inst.unplanned]}
     print(json.dumps(summary, indent=1))
+    for t in inst.unplanned:
+        print(f"[instantiate] WARNING: unplanned section of arm {t['arm']!r} before {t['before']!r} "
+              f"({t['t_start']:.2f}-{t['t_end']:.2f} s): straight line, {t['planner_error']}", file=sys.stderr)
     print(f"[instantiate] wrote {written}", file=sys.stderr)
     return 0

@@ -8,7 +8,7 @@ import pathlib
 import sys
 
 from .._atomic import atomic_write_text
-from ..errors import InvalidInputError, SkillTransferError
+from ..errors import InvalidInputError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -26,36 +26,26 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from ..io import load_demonstration
     from ..scaffolding import learn_task, load_template
     from ..scaffolding._knowledge import kb_paths
 
     tpl = load_template(args.template)
-    demos, names, failed = [], [], []
-    for path in args.demos:
-        try:
-            demos.append(load_demonstration(path))
-            names.append(str(path))
-        except SkillTransferError as exc:
-            failed.append({"name": str(path), "accepted": False, "tasklet": None,
-                           "reason": f"cannot read: {exc}"})
-            if not args.quiet:
-                print(f"[learn] {path}: REJECTED (cannot read: {exc})", file=sys.stderr)
 
     def progress(i: int, n: int, o) -> None:
         if not args.quiet:
-            verdict = "accepted" if o.accepted else f"REJECTED at {o.tasklet or '-'}: {o.reason}"
-            print(f"[learn] [{i + 1}/{n}] {o.name}: {verdict}", file=sys.stderr, flush=True)
+            print(f"[learn] [{i + 1}/{n}] {o.name}: {o.verdict}", file=sys.stderr, flush=True)
 
-    result = learn_task(tpl, demos, names=names, progress=progress)
-    rows = [o.summary() for o in result.outcomes] + failed
+    # Paths, not loaded demonstrations: every outcome is named by its file, and a file that
+    # cannot be read is rejected like one that is no instance of the task.
+    result = learn_task(tpl, list(args.demos), progress=progress)
+    rows = [o.summary() for o in result.outcomes]
+    demos = result.demonstrations
     summary = {"template": str(args.template), "task": tpl.name, "demonstrations": len(rows),
                "accepted": sum(r["accepted"] for r in rows), "rejected": [r for r in rows if not r["accepted"]]}
     if result.knowledge_base is None:
-        reasons = "; ".join(f"{r['name']}: {r.get('tasklet') or '-'}: {r['reason']}" for r in rows)
+        reasons = "; ".join(f"{o.name}: {o.verdict}" for o in result.outcomes)
         raise InvalidInputError(f"no demonstration is an instance of {tpl.name!r}, nothing learned ({reasons})")
     kb = result.knowledge_base
-    kb.demonstrations = rows
     jpath, npath = kb.save(args.kb)
     summary["knowledge_base"] = [str(jpath), str(npath)]
     if args.plots:
