@@ -1,0 +1,310 @@
+"""Per-kind plugin contracts, checked by test_contract.py for every registered plugin.
+
+A kind registers its checks with ``@contract("<kind>")``: each check is a function
+``check(cls, name)`` that raises (an assertion) when the plugin class breaks the documented
+contract of its kind. A kind added later (primitives, recognizers) adds a section here; a kind
+without any check fails test_contract.py, so no kind goes unchecked.
+
+The checks exercise what the base class documents (shapes, units, frames, clocks, errors on bad
+input) on inputs every plugin of the kind must handle, so a new plugin is checked by registering
+it, without writing a test of its own.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+from skilltransfer import ArmRecording
+from skilltransfer.errors import SkillTransferError
+
+#: kind -> its checks, in the order they run
+CONTRACTS: dict[str, list[Callable[[type, str], None]]] = {}
+
+
+def contract(kind: str) -> Callable[[Callable[[type, str], None]], Callable[[type, str], None]]:
+    """Register a contract check for plugins of ``kind``."""
+
+    def deco(fn: Callable[[type, str], None]) -> Callable[[type, str], None]:
+        CONTRACTS.setdefault(kind, []).append(fn)
+        return fn
+
+    return deco
+
+
+def raises_clean(fn: Callable[[], Any], what: str) -> None:
+    """``fn()`` must raise a SkillTransferError (a clear message), not any other exception."""
+    try:
+        fn()
+    except SkillTransferError as exc:
+        assert str(exc), f"{what}: raised {type(exc).__name__} without a message"
+        return
+    except Exception as exc:  # noqa: BLE001 - that is the failure we report
+        raise AssertionError(f"{what}: raised {type(exc).__name__}: {exc}, not a SkillTransferError") from exc
+    raise AssertionError(f"{what}: accepted without an error")
+
+
+def rigid(rotvec: tuple[float, float, float], t: tuple[float, float, float]) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, :3] = Rotation.from_rotvec(rotvec).as_matrix()
+    T[:3, 3] = t
+    return T
+
+
+# ---------------------------------------------------------------------------------------------
+# tasklets
+# ---------------------------------------------------------------------------------------------
+RATE_HZ = 150.0
+#: the demonstration clock of the test primitive starts here, as a real primitive's does
+T0_S = 3.2
+JSON_SCALARS = (str, int, float, bool, type(None), np.floating, np.integer, np.bool_)
+
+
+def arc_primitive(seed: int = 0, noise_m: float = 2e-5, t0: float = T0_S) -> ArmRecording:
+    """A movement every built-in kind of tasklet accepts: a 270-degree arc (r = 15 mm) in a
+    tilted plane, 2 s at 50 Hz on the demonstration's clock, with a 1 kHz force stream
+    (0.5-1.5 N) and a gripper; task frame [m], as the core hands it to extract_features."""
+    rng = np.random.default_rng(seed)
+    t = t0 + np.arange(101) / 50.0
+    s = (t - t0) / 2.0
+    s = s**3 * (10 - 15 * s + 6 * s**2)
+    a = 1.5 * np.pi * s
+    R = Rotation.from_rotvec([0.3, -0.2, 0.1]).as_matrix()
+    p = np.column_stack([0.015 * np.cos(a), 0.015 * np.sin(a), 0 * a]) @ R.T + [0.005, -0.01, 0.02]
+    p += rng.normal(0, noise_m, p.shape)
+    ft = t0 + np.arange(2001) / 1000.0
+    mag = 0.5 + np.sin(np.pi * (ft - t0) / 2.0)
+    force = np.outer(mag, [0.0, 0.6, -0.8])
+    return ArmRecording(time=t, position=p, force=force, force_time=ft, gripper_angle=0.3 + 0 * t)
+
+
+def world_reference(prim: ArmRecording, T: np.ndarray, rate_hz: float = RATE_HZ) -> ArmRecording:
+    """What the core passes as ``reference=``: the followed primitive instantiated (world frame,
+    clock from 0 at the controller rate). Here: the primitive itself, resampled and placed."""
+    t = np.arange(0.0, prim.duration + 1e-9, 1.0 / rate_hz)
+    rel = prim.time - prim.time[0]
+    p = np.column_stack([np.interp(t, rel, prim.position[:, j]) for j in range(3)])
+    return ArmRecording(time=t, position=p @ T[:3, :3].T + T[:3, 3])
+
+
+def reference_features(cls: type, prim: ArmRecording) -> Mapping[str, Any] | None:
+    """What the core passes as ``reference`` to extract_features: for a synchronised tasklet the
+    followed primitive's features plus "recording"; here it follows an identical primitive."""
+    return {"recording": prim} if cls.needs_reference else None
+
+
+def learned(cls: type) -> tuple[Any, ArmRecording, dict[str, Any]]:
+    """A default instance, the test primitive and features merged over two demonstrations."""
+    tl = cls()
+    prims = [arc_primitive(0), arc_primitive(1)]
+    feats = [tl.extract_features(p, reference=reference_features(cls, p)) for p in prims]
+    return tl, prims[0], tl.merge_features(feats)
+
+
+def instantiate(tl: Any, features: Mapping[str, Any], T: np.ndarray, prim: ArmRecording,
+                rate_hz: float = RATE_HZ, conditions: Any = None) -> ArmRecording:
+    """Call instantiate as the core does (keywords; ``reference=`` only for followers)."""
+    ref = None
+    if tl.needs_reference:  # the core instantiates the reference validly even when the test passes junk
+        ok_T = np.shape(T) == (4, 4) and np.all(np.isfinite(T))
+        ok_rate = np.isfinite(rate_hz) and rate_hz > 0
+        ref = world_reference(prim, T if ok_T else np.eye(4), rate_hz if ok_rate else RATE_HZ)
+    return tl.instantiate(features, T, rate_hz, conditions=conditions, reference=ref)
+
+
+@contract("tasklets")
+def tasklet_declares_its_contract(cls: type, name: str) -> None:
+    from skilltransfer.plugins import Tasklet
+    from skilltransfer.plugins.tasklet import CONDITION_NAMES, check_tasklet_class
+
+    assert issubclass(cls, Tasklet)
+    assert cls.name == name, f"{cls.__qualname__}.name is {cls.name!r}, registered as {name!r}"
+    check_tasklet_class(cls)  # instantiate(..., *, conditions=None, reference=None), declared types
+    tl = cls()  # constructible with its defaults
+    label = tl.generator_label()
+    assert isinstance(label, str) and label, f"generator_label() returned {label!r}"
+    assert isinstance(cls.needs_reference, bool)
+    assert set(cls.conditions_supported) <= CONDITION_NAMES
+    assert (cls.__doc__ or "").strip(), "the class needs a docstring saying what its features are"
+
+
+@contract("tasklets")
+def tasklet_features_are_storable(cls: type, name: str) -> None:
+    tl = cls()
+    prim = arc_primitive(0)
+    f = tl.extract_features(prim, reference=reference_features(cls, prim))
+    assert isinstance(f, dict) and f, f"extract_features returned {type(f).__name__} {f!r}"
+    for key, value in f.items():
+        assert isinstance(key, str) and key and "/" not in key, f"feature key {key!r}: str without '/'"
+        if isinstance(value, np.ndarray):
+            assert value.dtype.kind in "fiub", f"feature {key!r}: array of dtype {value.dtype}"
+            assert np.all(np.isfinite(value)), f"feature {key!r}: non-finite entries"
+        elif isinstance(value, (list, tuple)):
+            assert all(isinstance(v, JSON_SCALARS) for v in np.ravel(np.asarray(value, dtype=object))), key
+        else:
+            assert isinstance(value, JSON_SCALARS), f"feature {key!r}: {type(value).__name__} is not storable"
+            if isinstance(value, (float, np.floating)):
+                assert np.isfinite(value), f"feature {key!r} = {value!r}"
+    again = tl.extract_features(prim, reference=reference_features(cls, prim))
+    assert again.keys() == f.keys()
+    for key in f:
+        np.testing.assert_array_equal(np.asarray(again[key]), np.asarray(f[key]), err_msg=f"{key}: not deterministic")
+
+
+@contract("tasklets")
+def tasklet_rejects_bad_primitives_cleanly(cls: type, name: str) -> None:
+    """Whatever the primitive, extract_features returns features or raises a SkillTransferError."""
+    rng = np.random.default_rng(3)
+    t = T0_S + np.arange(60) / 50.0
+    line = np.outer(np.linspace(0, 1, 60), [0.02, 0.01, 0.0])
+    cases = {
+        "two samples": ArmRecording(time=[T0_S, T0_S + 0.02], position=[[0, 0, 0], [0.001, 0, 0]]),
+        "at rest": ArmRecording(time=t, position=np.zeros((60, 3))),
+        "straight line": ArmRecording(time=t, position=line),
+        "random walk": ArmRecording(time=t, position=np.cumsum(rng.normal(0, 0.002, (60, 3)), axis=0)),
+        "no force stream": ArmRecording(time=t, position=line + rng.normal(0, 1e-4, (60, 3))),
+    }
+    for what, prim in cases.items():
+        try:
+            f = cls().extract_features(prim, reference=reference_features(cls, prim))
+        except SkillTransferError as exc:
+            assert str(exc), f"{what}: rejected without a reason"
+            continue
+        except Exception as exc:  # noqa: BLE001
+            raise AssertionError(f"primitive '{what}': extract_features raised {type(exc).__name__}: {exc}; "
+                                 "a primitive that is no instance must raise InvalidInputError") from exc
+        assert isinstance(f, dict), what
+    if cls.needs_reference:
+        prim = arc_primitive(0)
+        raises_clean(lambda: cls().extract_features(prim, reference=None), "extract_features without its reference")
+
+
+@contract("tasklets")
+def tasklet_merges(cls: type, name: str) -> None:
+    tl = cls()
+    prim = arc_primitive(0)
+    f = tl.extract_features(prim, reference=reference_features(cls, prim))
+    one = tl.merge_features([f])
+    assert isinstance(one, dict) and set(f) <= set(one), f"merge lost {sorted(set(f) - set(one))}"
+    for key, value in f.items():  # the mean of one demonstration is that demonstration
+        if isinstance(value, (float, np.floating, np.ndarray)) and not isinstance(value, bool):
+            np.testing.assert_allclose(np.asarray(one[key], dtype=float), np.asarray(value, dtype=float),
+                                       rtol=1e-9, atol=1e-12, err_msg=key)
+    raises_clean(lambda: tl.merge_features([]), "merge_features([])")
+
+
+@contract("tasklets")
+def tasklet_output_is_world_frame_clock_from_zero(cls: type, name: str) -> None:
+    tl, prim, merged = learned(cls)
+    out = instantiate(tl, merged, np.eye(4), prim)
+    assert isinstance(out, ArmRecording)
+    assert out.time[0] == 0.0, f"clock starts at {out.time[0]} s, not 0"
+    dt = np.diff(out.time)
+    assert dt.max() <= 1 / RATE_HZ + 1e-9 and np.median(dt) == np.float64(np.median(dt))
+    np.testing.assert_allclose(np.median(dt), 1 / RATE_HZ, rtol=1e-6, err_msg="not sampled at rate_hz")
+    assert abs(out.duration - prim.duration) <= 0.05 * prim.duration, (out.duration, prim.duration)
+    assert out.dim == 3 and np.all(np.isfinite(out.position))
+    if out.force is not None:
+        assert out.force.shape == (out.n_samples, 3) and np.all(np.isfinite(out.force))
+    # Metres, task frame in: it starts and ends where the demonstration did (3 mm).
+    assert np.linalg.norm(out.position[0] - prim.position[0]) < 3e-3, (out.position[0], prim.position[0])
+    assert np.linalg.norm(out.position[-1] - prim.position[-1]) < 3e-3, (out.position[-1], prim.position[-1])
+    # World frame out: placing the task frame by a rigid T moves every sample by T.
+    T = rigid((0.2, -0.4, 0.9), (0.03, -0.02, 0.05))
+    moved = instantiate(tl, merged, T, prim)
+    np.testing.assert_allclose(moved.time, out.time, atol=1e-12)
+    np.testing.assert_allclose(moved.position, out.position @ T[:3, :3].T + T[:3, 3], atol=1e-6)
+    if out.force is not None:
+        np.testing.assert_allclose(moved.force, out.force @ T[:3, :3].T, atol=1e-9)
+    # Another controller rate gives the same motion on another clock.
+    slow = instantiate(tl, merged, np.eye(4), prim, rate_hz=50.0)
+    np.testing.assert_allclose(np.median(np.diff(slow.time)), 1 / 50.0, rtol=1e-6)
+    np.testing.assert_allclose(slow.position[-1], out.position[-1], atol=1e-4)
+
+
+@contract("tasklets")
+def tasklet_instantiate_rejects_bad_input(cls: type, name: str) -> None:
+    tl, prim, merged = learned(cls)
+    for rate in (0.0, -150.0, float("nan")):
+        raises_clean(lambda: instantiate(tl, merged, np.eye(4), prim, rate_hz=rate), f"rate_hz={rate}")
+    raises_clean(lambda: instantiate(tl, merged, np.eye(3), prim), "a 3x3 T_world_task")
+    bad_T = np.eye(4)
+    bad_T[0, 3] = np.nan
+    raises_clean(lambda: instantiate(tl, merged, bad_T, prim), "T_world_task with NaN")
+    raises_clean(lambda: instantiate(tl, {}, np.eye(4), prim), "empty features")
+    for key in merged:
+        if key.endswith("_std"):
+            continue
+        less = {k: v for k, v in merged.items() if k != key}
+        try:
+            instantiate(tl, less, np.eye(4), prim)
+        except SkillTransferError:
+            pass
+        except Exception as exc:  # noqa: BLE001
+            raise AssertionError(f"features without {key!r}: instantiate raised {type(exc).__name__}: {exc}; "
+                                 "use skilltransfer.plugins.tasklet.feature_array/feature_scalar") from exc
+    if tl.needs_reference:
+        raises_clean(lambda: tl.instantiate(merged, np.eye(4), RATE_HZ, reference=None), "no reference")
+
+
+@contract("tasklets")
+def tasklet_honours_the_conditions_it_declares(cls: type, name: str) -> None:
+    from skilltransfer.plugins import Conditions
+
+    tl, prim, merged = learned(cls)
+    T = rigid((0.1, 0.2, -0.3), (0.01, 0.0, 0.08))
+    plain = instantiate(tl, merged, T, prim)
+    target = plain.position[0] + [0.004, -0.003, 0.002]
+    goal = plain.position[-1] + [-0.002, 0.005, 0.001]
+    if "start" in cls.conditions_supported:
+        out = instantiate(tl, merged, T, prim, conditions=Conditions(start=target))
+        np.testing.assert_allclose(out.position[0], target, atol=1e-9, err_msg="start condition")
+    if "goal" in cls.conditions_supported:
+        out = instantiate(tl, merged, T, prim, conditions=Conditions(goal=goal))
+        np.testing.assert_allclose(out.position[-1], goal, atol=1e-9, err_msg="goal condition")
+    if "via_points" in cls.conditions_supported:
+        tv = 0.5 * plain.duration
+        via = np.array([np.interp(tv, plain.time, plain.position[:, j]) for j in range(3)]) + [0.003, 0, 0]
+        out = instantiate(tl, merged, T, prim, conditions=Conditions(via_points=[(tv, via)]))
+        got = np.array([np.interp(tv, out.time, out.position[:, j]) for j in range(3)])
+        assert np.linalg.norm(got - via) < 1e-3, f"via point missed by {np.linalg.norm(got - via) * 1e3:.2f} mm"
+
+
+# ---------------------------------------------------------------------------------------------
+# segmenters
+# ---------------------------------------------------------------------------------------------
+def moves_and_pauses() -> ArmRecording:
+    """Three 2 cm moves at about 5 cm/s separated by 0.5 s rests, 100 Hz, clock from 1.5 s."""
+    dt, parts, pos = 0.01, [], np.zeros(3)
+    for move in ([0.02, 0, 0], [0, 0.02, 0], [0, 0, 0.02]):
+        parts.append(np.repeat(pos[None], 50, axis=0))
+        n = 40
+        s = np.linspace(0, 1, n + 1)[1:]
+        s = s**3 * (10 - 15 * s + 6 * s**2)
+        parts.append(pos + np.outer(s, move))
+        pos = parts[-1][-1]
+    parts.append(np.repeat(pos[None], 50, axis=0))
+    p = np.vstack(parts)
+    return ArmRecording(time=1.5 + np.arange(len(p)) * dt, position=p)
+
+
+@contract("segmenters")
+def segmenter_returns_sorted_disjoint_segments(cls: type, name: str) -> None:
+    from skilltransfer.plugins import Segment, Segmenter
+
+    assert issubclass(cls, Segmenter) and cls.name == name
+    assert (cls.__doc__ or "").strip()
+    seg = cls()
+    arm = moves_and_pauses()
+    out = seg.segment(arm)
+    assert isinstance(out, list) and out, "three clear movements gave no segment"
+    for s in out:
+        assert isinstance(s, Segment)
+        assert 0 <= s.start < s.stop <= arm.n_samples
+        assert s.t_start == arm.time[s.start] and s.t_end == arm.time[s.stop - 1], "t_start/t_end not the samples' times"
+        assert isinstance(s.label, str) and s.label
+    assert all(a.stop <= b.start for a, b in zip(out, out[1:])), "segments overlap or are unsorted"
+    rest = ArmRecording(time=arm.time, position=np.zeros((arm.n_samples, 3)))
+    assert seg.segment(rest) == [], "a recording at rest is an empty list, not an error"
