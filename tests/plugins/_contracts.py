@@ -308,3 +308,31 @@ def segmenter_returns_sorted_disjoint_segments(cls: type, name: str) -> None:
     assert all(a.stop <= b.start for a, b in zip(out, out[1:])), "segments overlap or are unsorted"
     rest = ArmRecording(time=arm.time, position=np.zeros((arm.n_samples, 3)))
     assert seg.segment(rest) == [], "a recording at rest is an empty list, not an error"
+
+
+# ---------------------------------------------------------------------------------------------
+# guidance laws
+# ---------------------------------------------------------------------------------------------
+def line_setpoints() -> np.ndarray:
+    """101 set-points along 10 cm of the x axis [m]."""
+    return np.column_stack([np.linspace(0, 0.1, 101), np.zeros(101), np.zeros(101)])
+
+
+@contract("guidance")
+def guidance_force_shapes_units_and_errors(cls: type, name: str) -> None:
+    from skilltransfer.plugins import GuidanceLaw
+
+    assert issubclass(cls, GuidanceLaw) and cls.name == name
+    assert (cls.__doc__ or "").strip()
+    law = cls()
+    sp = line_setpoints()
+    one = law.force(np.array([0.05, 0.002, 0.0]), sp)
+    assert np.shape(one) == (3,) and np.all(np.isfinite(one))
+    batch = law.force(np.array([[0.05, 0.002, 0.0], [0.05, 0.0, 0.0], [0.02, 0.0, 0.3]]), sp)
+    assert np.shape(batch) == (3, 3) and np.all(np.isfinite(batch))
+    np.testing.assert_allclose(batch[0], one, atol=1e-12)
+    # On the path there is nothing to correct; off it the force pulls back (N, not mN or kN).
+    np.testing.assert_allclose(batch[1], 0.0, atol=1e-9)
+    assert one[1] < 0 and np.linalg.norm(one) < 100.0
+    raises_clean(lambda: law.force(np.zeros(3), np.zeros((0, 3))), "no set-points")
+    raises_clean(lambda: law.force(np.full(3, np.nan), sp), "a NaN position")

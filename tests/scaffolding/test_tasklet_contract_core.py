@@ -203,3 +203,25 @@ def test_rejected_demonstrations_are_named_by_file(demos, tmp_path, capsys):
     assert set(rejected) == {str(files[1]), str(files[2])}
     assert f"{files[1]}: REJECTED (the recording): the recording has no arm 'assistant'" in out.err
     assert " at -" not in out.err and ": 3:" not in out.err
+
+
+def test_cli_fails_on_a_section_without_a_path_unless_allowed(kb, tmp_path, capsys, monkeypatch):
+    import skilltransfer.pipelines.knot as knot
+    from skilltransfer.errors import NotConvergedError
+
+    def no_path(start, goal, **kw):
+        raise NotConvergedError(f"plan_transition: no path for arm {kw['arm']!r}")
+
+    monkeypatch.setattr(knot, "sim_tools", lambda: (None, no_path, "fake planner"))
+    kb.save(tmp_path / "kb")
+    args = ["instantiate", str(tmp_path / "kb"), "--plan", "--out", str(tmp_path / "t.npz")]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "chunk section of arm" in err and "before tasklet" in err and "--allow-unplanned" in err
+    assert not (tmp_path / "t.npz").exists()
+    assert main([*args, "--allow-unplanned"]) == 0
+    out = capsys.readouterr()
+    unplanned = json.loads(out.out)["unplanned"]
+    assert {u["before"] for u in unplanned} >= {"wind_loop", "pull_through"}
+    assert all("no path" in u["planner_error"] for u in unplanned)
+    assert out.err.count("WARNING: unplanned section") == len(unplanned)

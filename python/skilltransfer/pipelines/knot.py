@@ -191,8 +191,7 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
     t0 = time.perf_counter()
 
     def on_demo(i: int, n: int, o) -> None:
-        verdict = "accepted" if o.accepted else f"REJECTED at {o.tasklet or '-'}: {o.reason}"
-        say(f"learn [{i + 1:2d}/{n}] {o.name}: {verdict}")
+        say(f"learn [{i + 1:2d}/{n}] {o.name}: {o.verdict}")
 
     result: LearnResult = learn_task(tpl, demos, progress=on_demo)
     timings["learn_s"] = time.perf_counter() - t0
