@@ -100,7 +100,7 @@ def test_a_plugin_bug_in_extract_features_is_a_plugin_error_not_a_rejection(demo
         learn_task(template("t_buggy_extract"), demos[:1])
     msg = str(err.value)
     assert "tasklet plugin 't_buggy_extract' (" in msg and "BuggyExtract from <runtime>" in msg
-    assert "tasklet 'pull_needle': extract_features raised IndexError" in msg and "fixture_0" in msg
+    assert "tasklet 'pull_needle', demonstration 'fixture_00_ok': extract_features raised IndexError" in msg
     assert isinstance(err.value.__cause__, IndexError)  # the traceback is kept for --debug
 
 

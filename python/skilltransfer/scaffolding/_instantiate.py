@@ -22,7 +22,7 @@ from ..errors import InvalidInputError, NotConvergedError, PluginError, SkillTra
 from ..plugins import Conditions
 from ..timing import minimum_jerk
 from ._knowledge import KnowledgeBase
-from ._learn import describe_tasklet, make_tasklet, reworded
+from ._learn import call_plugin, describe_tasklet, make_tasklet, reworded
 from ._template import matrix_to_pose, pose_to_matrix
 
 __all__ = ["InstantiatedTask", "Planner", "UnplannedSectionError", "instantiate_task", "minimum_jerk_transition"]
@@ -184,14 +184,12 @@ def instantiate_task(kb: KnowledgeBase, frames: Mapping[str, Any] | None = None,
         who = describe_tasklet(tpl, spec.id, tl)
         tl.last_info = None
         try:
-            rec = tl.instantiate(kb.features[spec.id], T, rate, conditions=cond, reference=ref)
+            rec = call_plugin(who, "instantiate", tl.instantiate, kb.features[spec.id], T, rate,
+                              conditions=cond, reference=ref)
         except PluginError:
             raise
         except SkillTransferError as exc:
             raise reworded(exc, f"tasklet {spec.id!r}: {exc}") from None
-        except Exception as exc:
-            raise PluginError(f"{who}: instantiate raised {type(exc).__name__}: {exc} (a bug in the plugin, "
-                              "or features it cannot read without saying so)") from exc
         if not isinstance(rec, ArmRecording):
             raise PluginError(f"{who}: instantiate returned {type(rec).__name__}, not an ArmRecording")
         if rec.dim != 3:

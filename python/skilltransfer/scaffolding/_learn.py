@@ -35,6 +35,7 @@ __all__ = [
     "LearnResult",
     "demo_frames",
     "demo_name",
+    "call_plugin",
     "describe_tasklet",
     "reworded",
     "learn_task",
@@ -153,6 +154,18 @@ def reworded(exc: SkillTransferError, message: str) -> SkillTransferError:
         return InvalidInputError(message)
 
 
+def call_plugin(who: str, method: str, fn: Callable[..., Any], *args: Any, **kwargs: Any) -> Any:
+    """``fn(*args, **kwargs)``; a :class:`SkillTransferError` passes through (the plugin's way
+    of saying no), anything else is a bug in the plugin: a :class:`PluginError` naming ``who``
+    and ``method``, with the original exception chained for ``--debug``."""
+    try:
+        return fn(*args, **kwargs)
+    except SkillTransferError:
+        raise
+    except Exception as exc:
+        raise PluginError(f"{who}: {method} raised {type(exc).__name__}: {exc} (a bug in the plugin)") from exc
+
+
 def describe_tasklet(template: TaskTemplate, tasklet_id: str, tasklet: Tasklet) -> str:
     """``tasklet plugin 'planar' (module.Class from distribution), tasklet 'wind_loop'`` for
     error messages about a plugin's misbehaviour."""
@@ -232,16 +245,13 @@ def process_demonstration(template: TaskTemplate, demo: Demonstration, *, name: 
             if spec.follows:
                 ref = {**feats[spec.follows], "recording": recs[spec.follows]}
             tl = tls[spec.id]
+            who = f"{describe_tasklet(template, spec.id, tl)}, demonstration {name!r}"
             try:
-                f = tl.extract_features(rec, reference=ref)
+                f = call_plugin(who, "extract_features", tl.extract_features, rec, reference=ref)
             except PluginError:
                 raise
             except SkillTransferError as exc:
                 raise DemonstrationRejected(spec.id, str(exc)) from None
-            except Exception as exc:
-                raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: extract_features raised "
-                                  f"{type(exc).__name__}: {exc} on demonstration {name!r} (a bug in the "
-                                  "plugin; the demonstration is not counted as rejected)") from exc
             if not isinstance(f, Mapping) or not all(isinstance(k, str) for k in f):
                 raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: extract_features returned "
                                   f"{type(f).__name__}, not a dict with str keys")
@@ -271,12 +281,13 @@ def _merge_all(template: TaskTemplate, tasklets: Mapping[str, Tasklet], accepted
     features: dict[str, dict[str, Any]] = {}
     for spec in template.tasklets:
         tl = tasklets[spec.id]
+        who = describe_tasklet(template, spec.id, tl)
         per_demo = [o.features[spec.id] for o in accepted]
         try:
-            merged = tl.merge_features(per_demo)
+            merged = call_plugin(who, "merge_features", tl.merge_features, per_demo)
         except FeatureOutlier as exc:
             if not 0 <= exc.index < len(per_demo):
-                raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: merge_features raised "
+                raise PluginError(f"{who}: merge_features raised "
                                   f"FeatureOutlier for index {exc.index}, but it got {len(per_demo)} "
                                   "feature sets") from exc
             return features, (spec.id, exc.index, exc.reason)
@@ -284,11 +295,8 @@ def _merge_all(template: TaskTemplate, tasklets: Mapping[str, Tasklet], accepted
             raise
         except SkillTransferError as exc:
             raise reworded(exc, f"tasklet {spec.id!r}: merge_features: {exc}") from exc
-        except Exception as exc:
-            raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: merge_features raised "
-                              f"{type(exc).__name__}: {exc} (a bug in the plugin)") from exc
         if not isinstance(merged, Mapping):
-            raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: merge_features returned "
+            raise PluginError(f"{who}: merge_features returned "
                               f"{type(merged).__name__}, not a dict")
         features[spec.id] = dict(merged)
     return features, None
@@ -386,11 +394,7 @@ def learn_task(template: TaskTemplate, demos: Sequence[Demonstration | str | os.
     for spec in template.tasklets:
         tl = tasklets[spec.id]
         cls = type(tl)
-        try:
-            label = tl.generator_label()
-        except Exception as exc:
-            raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: generator_label() raised "
-                              f"{type(exc).__name__}: {exc}") from exc
+        label = call_plugin(describe_tasklet(template, spec.id, tl), "generator_label()", tl.generator_label)
         if not isinstance(label, str) or not label:
             raise PluginError(f"{describe_tasklet(template, spec.id, tl)}: generator_label() must return a "
                               f"non-empty str, got {label!r}")
