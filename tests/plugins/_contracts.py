@@ -292,12 +292,14 @@ def moves_and_pauses() -> ArmRecording:
 
 @contract("segmenters")
 def segmenter_returns_sorted_disjoint_segments(cls: type, name: str) -> None:
+    from skilltransfer import Demonstration
     from skilltransfer.plugins import Segment, Segmenter
 
     assert issubclass(cls, Segmenter) and cls.name == name
     assert (cls.__doc__ or "").strip()
-    seg = cls()
     arm = moves_and_pauses()
+    seg = cls().fit([Demonstration({"hand": arm})])
+    assert isinstance(seg, cls), "fit must return self"
     out = seg.segment(arm)
     assert isinstance(out, list) and out, "three clear movements gave no segment"
     for s in out:
@@ -308,6 +310,12 @@ def segmenter_returns_sorted_disjoint_segments(cls: type, name: str) -> None:
     assert all(a.stop <= b.start for a, b in zip(out, out[1:])), "segments overlap or are unsorted"
     rest = ArmRecording(time=arm.time, position=np.zeros((arm.n_samples, 3)))
     assert seg.segment(rest) == [], "a recording at rest is an empty list, not an error"
+    per_arm = seg.segment_demonstration(Demonstration({"a": arm, "b": rest}))
+    assert set(per_arm) == {"a", "b"} and per_arm["b"] == [] and per_arm["a"] == out
+    track = seg.to_label_track(out, arm)
+    assert len(track.intervals()) == len(out)
+    for iv, s in zip(track.intervals(), out):
+        assert (iv.start, iv.end, iv.label) == (s.t_start, s.t_end, s.label)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -319,20 +327,29 @@ def line_setpoints() -> np.ndarray:
 
 
 @contract("guidance")
-def guidance_force_shapes_units_and_errors(cls: type, name: str) -> None:
-    from skilltransfer.plugins import GuidanceLaw
+def guidance_ticks_saturate_and_reject_bad_input(cls: type, name: str) -> None:
+    from skilltransfer.plugins import GuidanceLaw, SetpointSet
 
     assert issubclass(cls, GuidanceLaw) and cls.name == name
     assert (cls.__doc__ or "").strip()
     law = cls()
-    sp = line_setpoints()
-    one = law.force(np.array([0.05, 0.002, 0.0]), sp)
-    assert np.shape(one) == (3,) and np.all(np.isfinite(one))
-    batch = law.force(np.array([[0.05, 0.002, 0.0], [0.05, 0.0, 0.0], [0.02, 0.0, 0.3]]), sp)
-    assert np.shape(batch) == (3, 3) and np.all(np.isfinite(batch))
-    np.testing.assert_allclose(batch[0], one, atol=1e-12)
-    # On the path there is nothing to correct; off it the force pulls back (N, not mN or kN).
-    np.testing.assert_allclose(batch[1], 0.0, atol=1e-9)
-    assert one[1] < 0 and np.linalg.norm(one) < 100.0
-    raises_clean(lambda: law.force(np.zeros(3), np.zeros((0, 3))), "no set-points")
+    assert np.isfinite(law.max_force_n) and law.max_force_n > 0, "a law needs a finite max_force_n [N]"
+    sp = SetpointSet(line_setpoints())
+    law.reset(sp)
+    zero = np.zeros(3)
+    f = law.tick(0.0, np.array([0.05, 0.002, 0.0]), zero, sp)
+    assert np.shape(f) == (3,) and np.all(np.isfinite(f))
+    # On the path there is nothing to correct; off it the force pulls back, in newtons.
+    np.testing.assert_allclose(law.tick(1 / 150, np.array([0.05, 0.0, 0.0]), zero, sp), 0.0, atol=1e-9)
+    assert f[1] < 0, f"2 mm off the path in +y the force {f} does not pull back"
+    far = law.tick(2 / 150, np.array([0.05, 0.0, 0.3]), zero, sp)
+    assert np.linalg.norm(far) <= law.max_force_n * (1 + 1e-9), "not saturated at max_force_n"
+    # The batch form is the ticks at rest after one reset.
+    pts = np.array([[0.05, 0.002, 0.0], [0.02, -0.001, 0.001], [0.08, 0.0, 0.3]])
+    law.reset(sp)
+    ticks = np.array([law.tick(float(i), x, zero, sp) for i, x in enumerate(pts)])
+    np.testing.assert_allclose(law.force(pts, sp), ticks, atol=1e-12)
+    np.testing.assert_allclose(law.force(pts[0], sp), ticks[0], atol=1e-12)
+    raises_clean(lambda: SetpointSet(np.zeros((0, 3))), "an empty setpoint set")
     raises_clean(lambda: law.force(np.full(3, np.nan), sp), "a NaN position")
+    raises_clean(lambda: law.force(np.zeros((4, 2)), sp), "2-D positions")

@@ -29,7 +29,7 @@ def kinds() -> dict[str, str]:
     """kind -> entry-point group, for every declared kind."""
     from skilltransfer.plugins import KINDS
 
-    return {kind: spec[0] for kind, spec in KINDS.items()}
+    return {kind: KINDS[kind][0] for kind in Registry.kinds()}
 
 
 def example_entry_points() -> list[tuple[str, str, md.EntryPoint, pathlib.Path]]:

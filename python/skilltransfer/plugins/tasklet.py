@@ -1,4 +1,4 @@
-"""The tasklet contract: one atom of a task template (knot-tying paper, "Decomposition", Fig. 8).
+"""The ``tasklets`` kind and its contract: one atom of a task template (knot-tying paper, "Decomposition", Fig. 8).
 
 A plugin author's guide with a worked example is ``docs/plugins.md``; this module is the
 reference. Everything the core reads from a tasklet is declared here, with a default, so a
@@ -18,6 +18,7 @@ import numpy as np
 
 from ..demonstration import ArmRecording
 from ..errors import InvalidInputError, PluginError, SkillTransferError
+from .kinds import plugin_kind
 
 __all__ = [
     "CONDITION_NAMES",
@@ -167,7 +168,7 @@ def feature_array(features: Mapping[str, Any], key: str, *, shape: tuple[int | N
         The key is missing (the message lists the keys that exist) or the value has the wrong
         shape or non-finite entries.
     """
-    from .._validation import check_array
+    from ..validation import check_array
 
     if key not in features:
         raise InvalidInputError(f"features: no {key!r} (features are {sorted(features)})")
@@ -183,7 +184,7 @@ def feature_scalar(features: Mapping[str, Any], key: str, *, positive: bool = Fa
     InvalidInputError
         Missing without a default, not a finite number, or not positive where required.
     """
-    from .._validation import check_finite_scalar, check_positive
+    from ..validation import check_finite_scalar, check_positive
 
     if key not in features or features[key] is None:
         if default is not None:
@@ -214,6 +215,7 @@ def _merge_numeric(key: str, values: list[Any]) -> tuple[np.ndarray, np.ndarray]
     return stack.mean(axis=0), stack.std(axis=0)
 
 
+@plugin_kind("tasklets", group="skilltransfer.tasklets")
 class Tasklet(ABC):
     """One atom of a task template (knot-tying paper, "Decomposition", Fig. 8).
 
