@@ -13,6 +13,7 @@ it, without writing a test of its own.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from itertools import pairwise
 from typing import Any
 
 import numpy as np
@@ -41,7 +42,7 @@ def raises_clean(fn: Callable[[], Any], what: str) -> None:
     except SkillTransferError as exc:
         assert str(exc), f"{what}: raised {type(exc).__name__} without a message"
         return
-    except Exception as exc:  # noqa: BLE001 - that is the failure we report
+    except Exception as exc:
         raise AssertionError(f"{what}: raised {type(exc).__name__}: {exc}, not a SkillTransferError") from exc
     raise AssertionError(f"{what}: accepted without an error")
 
@@ -172,7 +173,7 @@ def tasklet_rejects_bad_primitives_cleanly(cls: type, name: str) -> None:
         except SkillTransferError as exc:
             assert str(exc), f"{what}: rejected without a reason"
             continue
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise AssertionError(f"primitive '{what}': extract_features raised {type(exc).__name__}: {exc}; "
                                  "a primitive that is no instance must raise InvalidInputError") from exc
         assert isinstance(f, dict), what
@@ -228,7 +229,7 @@ def tasklet_output_is_world_frame_clock_from_zero(cls: type, name: str) -> None:
 def tasklet_instantiate_rejects_bad_input(cls: type, name: str) -> None:
     tl, prim, merged = learned(cls)
     for rate in (0.0, -150.0, float("nan")):
-        raises_clean(lambda: instantiate(tl, merged, np.eye(4), prim, rate_hz=rate), f"rate_hz={rate}")
+        raises_clean(lambda r=rate: instantiate(tl, merged, np.eye(4), prim, rate_hz=r), f"rate_hz={rate}")
     raises_clean(lambda: instantiate(tl, merged, np.eye(3), prim), "a 3x3 T_world_task")
     bad_T = np.eye(4)
     bad_T[0, 3] = np.nan
@@ -242,7 +243,7 @@ def tasklet_instantiate_rejects_bad_input(cls: type, name: str) -> None:
             instantiate(tl, less, np.eye(4), prim)
         except SkillTransferError:
             pass
-        except Exception as exc:  # noqa: BLE001
+        except Exception as exc:
             raise AssertionError(f"features without {key!r}: instantiate raised {type(exc).__name__}: {exc}; "
                                  "use skilltransfer.plugins.tasklet.feature_array/feature_scalar") from exc
     if tl.needs_reference:
@@ -307,7 +308,7 @@ def segmenter_returns_sorted_disjoint_segments(cls: type, name: str) -> None:
         assert 0 <= s.start < s.stop <= arm.n_samples
         assert s.t_start == arm.time[s.start] and s.t_end == arm.time[s.stop - 1], "t_start/t_end not the samples' times"
         assert isinstance(s.label, str) and s.label
-    assert all(a.stop <= b.start for a, b in zip(out, out[1:])), "segments overlap or are unsorted"
+    assert all(a.stop <= b.start for a, b in pairwise(out)), "segments overlap or are unsorted"
     rest = ArmRecording(time=arm.time, position=np.zeros((arm.n_samples, 3)))
     assert seg.segment(rest) == [], "a recording at rest is an empty list, not an error"
     per_arm = seg.segment_demonstration(Demonstration({"a": arm, "b": rest}))

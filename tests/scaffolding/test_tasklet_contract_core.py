@@ -23,7 +23,7 @@ Linear = get_registry().get("tasklets", "linear")
 
 class BuggyExtract(Linear):
     def extract_features(self, primitive, reference=None):
-        return {"x": [1, 2][5]}  # IndexError: a bug, not a rejected demonstration
+        return {"x": [1, 2][5]}  # noqa: PLE0643 - an IndexError: a bug, not a rejected demonstration
 
 
 class BuggyInstantiate(Linear):
@@ -206,8 +206,8 @@ def test_rejected_demonstrations_are_named_by_file(demos, tmp_path, capsys):
 
 
 def test_cli_fails_on_a_section_without_a_path_unless_allowed(kb, tmp_path, capsys, monkeypatch):
-    import skilltransfer.pipelines.knot as knot
     from skilltransfer.errors import NotConvergedError
+    from skilltransfer.pipelines import knot
 
     def no_path(start, goal, **kw):
         raise NotConvergedError(f"plan_transition: no path for arm {kw['arm']!r}")

@@ -12,6 +12,7 @@ from abc import ABC, abstractmethod
 from collections import Counter
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from itertools import pairwise
 from typing import Any, ClassVar
 
 import numpy as np
@@ -111,7 +112,7 @@ class Conditions:
                     f"conditions.via_points[{i}]: expected a ViaPoint or (time_s, (x, y, z)), got {v!r}") from None
             vias.append(ViaPoint(t, p))
         vias.sort(key=lambda v: v.time_s)
-        for a, b in zip(vias, vias[1:]):
+        for a, b in pairwise(vias):
             if b.time_s - a.time_s <= 0:
                 raise InvalidInputError(f"conditions.via_points: two via points at t = {a.time_s} s")
         object.__setattr__(self, "via_points", tuple(vias))
@@ -133,7 +134,7 @@ class Conditions:
         into it, e.g. ``np.linalg.inv(T_world_task)`` for the task frame)."""
         T = np.asarray(T_frame_world, dtype=float)
         R, p = T[:3, :3], T[:3, 3]
-        move = lambda x: None if x is None else R @ x + p  # noqa: E731
+        move = lambda x: None if x is None else R @ x + p
         return Conditions(move(self.start), move(self.goal),
                           tuple(ViaPoint(v.time_s, move(v.position)) for v in self.via_points))
 

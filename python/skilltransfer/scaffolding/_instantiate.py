@@ -16,14 +16,14 @@ from typing import Any
 
 import numpy as np
 
-from ..validation import check_array, check_positive
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError, NotConvergedError, PluginError, SkillTransferError
 from ..plugins import Conditions
 from ..timing import minimum_jerk
+from ..validation import check_array, check_positive
 from ._knowledge import KnowledgeBase
 from ._learn import call_plugin, describe_tasklet, make_tasklet, reworded
-from ._template import matrix_to_pose, pose_to_matrix
+from ._template import pose_to_matrix
 
 __all__ = ["InstantiatedTask", "Planner", "UnplannedSectionError", "instantiate_task", "minimum_jerk_transition"]
 

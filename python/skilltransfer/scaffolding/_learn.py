@@ -33,14 +33,14 @@ from ._template import TaskTemplate, pose_to_matrix
 __all__ = [
     "DemoOutcome",
     "LearnResult",
+    "call_plugin",
     "demo_frames",
     "demo_name",
-    "call_plugin",
     "describe_tasklet",
-    "reworded",
     "learn_task",
     "make_tasklet",
     "process_demonstration",
+    "reworded",
 ]
 
 

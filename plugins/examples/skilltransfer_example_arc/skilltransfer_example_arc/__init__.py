@@ -11,7 +11,6 @@ from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
-
 from skilltransfer import ArmRecording
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Conditions, Tasklet
@@ -77,7 +76,7 @@ class CircularArcTasklet(Tasklet):
         p = primitive.position  # task frame, always 3 columns
         if len(p) < 4:
             raise InvalidInputError("circular_arc: primitive needs at least 4 samples")
-        centre, normal, radius, basis = fit_circle_3d(p)
+        centre, _, radius, basis = fit_circle_3d(p)
         uv = (p - centre) @ basis.T
         rms = float(np.sqrt(np.mean((np.linalg.norm(uv, axis=1) - radius) ** 2)))
         if rms > self.max_rms_error_m:

@@ -13,12 +13,11 @@ from typing import Any
 
 import numpy as np
 from skilltransfer import ArmRecording
-from skilltransfer.validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Conditions, Tasklet
 from skilltransfer.plugins.tasklet import feature_array
-
 from skilltransfer.timing import minimum_jerk, sample_clock
+from skilltransfer.validation import check_array, check_positive
 
 #: Samples of the normalised force profile kept as a feature.
 PROFILE_SAMPLES = 32

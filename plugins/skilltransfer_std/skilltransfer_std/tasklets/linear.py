@@ -7,17 +7,16 @@ motion takes as long as the demonstrated one.
 
 from __future__ import annotations
 
-from typing import Any, Mapping
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
-
 from skilltransfer import ArmRecording
-from skilltransfer.validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Conditions, Tasklet
 from skilltransfer.plugins.tasklet import feature_array
-
 from skilltransfer.timing import minimum_jerk, sample_clock
+from skilltransfer.validation import check_array, check_positive
 
 
 class LinearTasklet(Tasklet):

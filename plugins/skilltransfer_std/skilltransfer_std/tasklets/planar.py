@@ -15,13 +15,12 @@ from typing import Any
 
 import numpy as np
 from skilltransfer import ArmRecording
-from skilltransfer.validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Conditions, Tasklet
 from skilltransfer.plugins.tasklet import feature_array
 from skilltransfer.scaffolding import fit_plane, resample_uniform_time
-
 from skilltransfer.timing import sample_clock
+from skilltransfer.validation import check_array, check_positive
 
 GENERATORS = ("auto", "fluid", "spline")
 

@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 from skilltransfer import ArmRecording
-from skilltransfer.validation import check_array, check_positive
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Conditions, Tasklet
 from skilltransfer.plugins.tasklet import feature_array, feature_scalar
@@ -25,6 +24,7 @@ from skilltransfer.scaffolding import (
     resample_uniform_time,
     similarity_transform,
 )
+from skilltransfer.validation import check_array, check_positive
 
 
 class SynchronizedTasklet(Tasklet):
