@@ -57,6 +57,11 @@ class WithNone(Linear):
         return {**super().extract_features(primitive), "peak_force_N": None}
 
 
+class MergeRefuses(Linear):
+    def merge_features(self, features):
+        raise InvalidInputError("cannot merge these")
+
+
 class OldSignature(Linear):
     def instantiate(self, features, T_world_task, rate_hz):  # before the conditions/reference keywords
         return super().instantiate(features, T_world_task, rate_hz)
@@ -68,7 +73,7 @@ class NeedsReference(Linear):
 
 TYPES = {"t_buggy_extract": BuggyExtract, "t_buggy_instantiate": BuggyInstantiate, "t_late_clock": LateClock,
          "t_outlier": LongestIsOutlier, "t_with_none": WithNone, "t_old_signature": OldSignature,
-         "t_needs_reference": NeedsReference}
+         "t_needs_reference": NeedsReference, "t_merge_refuses": MergeRefuses}
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -132,6 +137,11 @@ def test_merge_features_rejects_one_outlier_and_learning_goes_on(demos):
     assert kb.general["t_outlier"]["generator"] == "outlier-free line"  # declared, not looked up by name
 
 
+def test_an_error_in_merge_features_names_the_tasklet(demos):
+    with pytest.raises(InvalidInputError, match="tasklet 'pull_needle': merge_features: cannot merge these"):
+        learn_task(template("t_merge_refuses"), demos[:1])
+
+
 def test_generator_labels_come_from_the_plugins(kb, demos):
     gen = {k: v["generator"] for k, v in kb.general.items()}
     assert gen["linear"] == "minimum-jerk line" and gen["force"] == "minimum-jerk line + force limit"
@@ -145,6 +155,10 @@ def test_a_feature_may_be_none(demos, tmp_path):
     kb = res.knowledge_base
     assert kb.features["pull_needle"]["peak_force_N"] is None
     assert "peak_force_N_std" not in kb.features["pull_needle"]
+    kb.save(tmp_path / "kb")
+    back = KnowledgeBase.load(tmp_path / "kb")
+    assert back.features["pull_needle"]["peak_force_N"] is None
+    assert [f["peak_force_N"] for f in back.demo_features["pull_needle"]] == [None, None]
     tasklet = Linear()
     merged = tasklet.merge_features([{"a": None, "b": 1.0}, {"a": 2.0, "b": 3.0}, {"a": 4.0, "b": None}])
     assert merged["a"] == 3.0 and merged["a_std"] == 1.0 and merged["b"] == 2.0
