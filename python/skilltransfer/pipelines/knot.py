@@ -74,11 +74,14 @@ def sim_tools() -> tuple[Callable | None, Callable | None, str]:
 
 
 def _planner_from_sim(plan_transition: Callable, scene: str, organ_position: Sequence[float] | None = None,
-                      rate_hz: float = 150.0, planning_budget_s: float = 1.0) -> Planner:
+                      rate_hz: float = 150.0, planning_budget_s: float = 5.0) -> Planner:
     """Adapt :func:`skilltransfer.sim.plan_transition` to :data:`Planner`.
 
-    ``max_time_s`` of the Planner protocol is the time the chunk section may last; the sim's
-    ``max_time_s`` is its planning budget, capped here at ``planning_budget_s``. The forbidden
+    ``max_time_s`` of the Planner protocol is the time the chunk section may last (execution
+    time, checked by :func:`instantiate_task`); the sim's ``max_time_s`` is a wall-clock search
+    budget, ``planning_budget_s``. The two are unrelated: RRT-Connect returns as soon as it finds
+    a path (milliseconds here), so a generous budget costs nothing when planning succeeds and
+    keeps a loaded machine from turning a solvable section into an "unplanned" error. The forbidden
     zones move with ``organ_position`` (the organ centre). A path that takes longer than the
     chunk section allows is refused by :func:`instantiate_task` (direct connection instead).
     """
@@ -89,7 +92,7 @@ def _planner_from_sim(plan_transition: Callable, scene: str, organ_position: Seq
     def planner(start: np.ndarray, goal: np.ndarray, arm: str, max_time_s: float):
         try:
             return plan_transition(start, goal, scene=scene, arm=arm,
-                                   max_time_s=min(planning_budget_s, max(max_time_s, 0.1)), **extra)
+                                   max_time_s=planning_budget_s, **extra)
         except SkillTransferError:
             raise
         except Exception as exc:  # noqa: BLE001 - a planner crash falls back to a direct line
