@@ -102,7 +102,8 @@ def test_simulation_hooks_are_used_when_available(tmp_path, monkeypatch):
 
     def plan_transition(start, goal, *, scene, arm, max_time_s, organ_position, rate_hz):
         planned.append((arm, scene))
-        assert max_time_s <= 1.0 and organ_position == pytest.approx((0.03, 0.01, 0.04)) and rate_hz == 150.0
+        assert max_time_s == 5.0  # the wall-clock search budget, independent of the section
+        assert organ_position == pytest.approx((0.03, 0.01, 0.04)) and rate_hz == 150.0
         t = np.linspace(0.0, min(0.5, max_time_s), 20)
         return t, start + (t / t[-1])[:, None] * (goal - start)
 
