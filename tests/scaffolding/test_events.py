@@ -7,6 +7,7 @@ import pytest
 from skilltransfer import ArmRecording, Demonstration
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.scaffolding import (
+    DEMO_DETECTORS,
     DETECTORS,
     EVENT_TYPES,
     EventConfig,
@@ -31,7 +32,7 @@ def two_reaches(rate=50.0, tremor_m=0.0, seed=7):
 
 
 def test_every_detector_type_is_documented():
-    produced = {k for _, kinds in DETECTORS.values() for k in kinds}
+    produced = {k for _, kinds in (*DETECTORS.values(), *DEMO_DETECTORS.values()) for k in kinds}
     assert produced == set(EVENT_TYPES)
 
 
@@ -63,7 +64,8 @@ def test_pause_between_reaches_has_its_duration():
     assert len(mid) == 1
     # At rest from ~2.0 until the second reach gets going after 2.5 s.
     assert 0.4 <= mid[0].strength <= 0.9
-    assert mid[0].info["t_end"] > 2.5
+    assert mid[0].t_end > 2.5
+    assert mid[0].duration == pytest.approx(mid[0].strength)
 
 
 def test_gripper_from_boolean_and_from_noisy_angle():

@@ -29,13 +29,16 @@ from ._decomposition import (
                         primitive_recording,
 )
 from ._events import (
+                        DEMO_DETECTORS,
                         DETECTORS,
+                        EVENT_MEANING,
                         EVENT_TYPES,
                         Event,
                         EventConfig,
                         detect_arm_events,
                         detect_events,
                         filtered_speed,
+                        gripper_states,
 )
 from ._geometry import (
                         PlaneFit,
@@ -57,6 +60,7 @@ from ._learn import (
 )
 from ._smoothing import SmoothingConfig, smooth_arm, smooth_demonstration, smoothing_knots
 from ._template import (
+                        EventMatch,
                         FrameSpec,
                         TaskletSpec,
                         TaskTemplate,
@@ -68,7 +72,9 @@ from ._template import (
 )
 
 __all__ = [
+                        "DEMO_DETECTORS",
                         "DETECTORS",
+                        "EVENT_MEANING",
                         "EVENT_TYPES",
                         "FORMAT_VERSION",
                         "ChunkSection",
@@ -77,6 +83,7 @@ __all__ = [
                         "DemonstrationRejected",
                         "Event",
                         "EventConfig",
+                        "EventMatch",
                         "FrameSpec",
                         "InstantiatedTask",
                         "KnowledgeBase",
@@ -94,6 +101,7 @@ __all__ = [
                         "detect_arm_events",
                         "detect_events",
                         "filtered_speed",
+                        "gripper_states",
                         "fit_plane",
                         "instantiate_task",
                         "kb_paths",

@@ -23,7 +23,7 @@ import numpy as np
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 from ._events import Event, filtered_speed
-from ._template import TaskTemplate
+from ._template import EventMatch, TaskTemplate
 
 __all__ = ["ChunkSection", "Decomposition", "DemonstrationRejected", "Primitive", "decompose"]
 
@@ -166,9 +166,14 @@ def decompose(template: TaskTemplate, demo: Demonstration, events: Sequence[Even
     cursor: dict[str, float] = {a: float(demo[a].time[0]) for a in template.arms}
     skipped: dict[str, list[Event]] = {}
 
-    def first(arm: str, kind: str, after: float, strict: bool) -> Event | None:
-        for e in by_arm[arm]:
-            if (e.time > after if strict else e.time >= after) and e.type == kind:
+    def matching(m: EventMatch, own: str) -> list[Event]:
+        return [e for e in by_arm[m.arm or own] if e.type == m.type and e.duration >= m.min_hold_s - 1e-9]
+
+    def first_end(m: EventMatch, own: str, t0: float) -> Event | None:
+        # An end at an event's start must come after t0; an end at an event's end may use an
+        # event that starts at t0 itself (a dwell on the pause that started the tasklet).
+        for e in matching(m, own):
+            if (e.time > t0 if m.at == "start" else (e.time >= t0 - 1e-9 and e.anchor("end") > t0)):
                 return e
         return None
 
@@ -178,7 +183,8 @@ def decompose(template: TaskTemplate, demo: Demonstration, events: Sequence[Even
         # A waited-for tasklet must have ended before this one starts.
         for w in spec.wait_for:
             t_free = max(t_free, prims[w].t_end)
-        if spec.follows and spec.end_event is None:
+        sm, em = spec.start_match, spec.end_match
+        if spec.follows and em is None:
             ref = prims[spec.follows]
             t0, t1 = ref.t_start, ref.t_end
             if t0 < cursor[spec.arm] - 1e-9:
@@ -187,23 +193,36 @@ def decompose(template: TaskTemplate, demo: Demonstration, events: Sequence[Even
                     f"{spec.arm!r} finished its previous primitive (t={cursor[spec.arm]:.2f} s)")
             start_ev = end_ev = None
         else:
+            assert em is not None  # the template guarantees an end event here
             start_ev = None
             t0 = t_free
             if spec.follows:  # synchronised with its own end event: starts with the reference
                 t0 = max(t0, prims[spec.follows].t_start)
-            if spec.start_event:
-                start_ev = first(spec.arm, spec.start_event, t0, strict=False)
-                if start_ev is None:
+            if sm is not None and sm.search == "first":
+                start_ev = next((e for e in matching(sm, spec.arm) if e.anchor(sm.at) >= t0), None)
+                if start_ev is None and not sm.optional:
                     raise DemonstrationRejected(
-                        spec.id, f"no {spec.start_event!r} event on arm {spec.arm!r} after "
-                        f"t={t0:.2f} s (events there: {_summary(by_arm[spec.arm], t0)})")
-                t0 = start_ev.time
-            end_ev = first(spec.arm, spec.end_event, t0, strict=True)
+                        spec.id, f"no {sm.describe(spec.arm)} after t={t0:.2f} s"
+                        f"{_earlier(matching(sm, spec.arm), t0, sm.at)} "
+                        f"(events there: {_summary(by_arm[sm.arm or spec.arm], t0)})")
+                if start_ev is not None:
+                    t0 = start_ev.anchor(sm.at)
+            end_ev = first_end(em, spec.arm, t0)
             if end_ev is None:
                 raise DemonstrationRejected(
-                    spec.id, f"no {spec.end_event!r} event on arm {spec.arm!r} after t={t0:.2f} s "
-                    f"(events there: {_summary(by_arm[spec.arm], t0)})")
-            t1 = end_ev.time
+                    spec.id, f"no {em.describe(spec.arm)} after t={t0:.2f} s"
+                    f"{_earlier(matching(em, spec.arm), t0, em.at)} "
+                    f"(events there: {_summary(by_arm[em.arm or spec.arm], t0)})")
+            t1 = end_ev.anchor(em.at)
+            if sm is not None and sm.search == "last":
+                cands = [e for e in matching(sm, spec.arm) if t0 <= e.anchor(sm.at) < t1 - 1e-9]
+                if cands:
+                    start_ev = cands[-1]
+                    t0 = start_ev.anchor(sm.at)
+                elif not sm.optional:
+                    raise DemonstrationRejected(
+                        spec.id, f"no {sm.describe(spec.arm)} between t={t0:.2f} s and its end at "
+                        f"t={t1:.2f} s (events there: {_summary(by_arm[sm.arm or spec.arm], t0)})")
         trimmed = 0.0
         if trim_rest and not spec.follows and start_ev is None:
             t0_new = _trim_rest(arm, t0, t1, cfg.pause_speed_m_s, cfg.speed_sigma_s)
@@ -235,6 +254,14 @@ def decompose(template: TaskTemplate, demo: Demonstration, events: Sequence[Even
     dec = Decomposition(prims, chunks, skipped)
     dec.check_non_overlapping()
     return dec
+
+
+def _earlier(events: Sequence[Event], t0: float, at: str) -> str:
+    """``; the last one was at t=... s, before that (out of order)`` when one came too early."""
+    early = [e for e in events if e.anchor(at) < t0]
+    if not early:
+        return ""
+    return f"; the last one came earlier, at t={early[-1].anchor(at):.2f} s (out of order)"
 
 
 def _summary(events: Sequence[Event], after: float, limit: int = 6) -> str:

@@ -8,8 +8,17 @@ speed is therefore a *movement cluster*, the paper's main event (green circles i
 Further cues are the gripper closing and opening, the onset and release of a contact force and
 pauses (the operator holding still).
 
-Every event has a type, a time [s], the arm it belongs to and a strength (what the strength
-measures depends on the type, see :data:`EVENT_TYPES`).
+Every event has a type, a start and an end [s], the arm it belongs to and a strength (what the
+strength measures depends on the type, see :data:`EVENT_TYPES`). An event is a change of state,
+stamped where it happens (``time``, also ``t_start``), and it lasts while the state it enters
+holds (``t_end``): a pause from rest to motion, a movement cluster from arrival to departure, a
+gripper close until the gripper opens again, a force onset until its release. Templates can end
+a tasklet at either end of an event (a dwell ends where the pause ends) and can demand that the
+state persists (``min_hold_s``: a grasp that holds, not a re-grasp).
+
+Two-handed events (``hands_closed``, ``hands_open``) come from the debounced gripper states of
+every arm that has a gripper: the moment the last gripper closes (opens) and for as long as all
+stay closed (open). They are emitted on every such arm, so a tasklet of either hand can use them.
 """
 
 from __future__ import annotations
@@ -27,13 +36,16 @@ from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 
 __all__ = [
+    "DEMO_DETECTORS",
     "DETECTORS",
+    "EVENT_MEANING",
     "EVENT_TYPES",
     "Event",
     "EventConfig",
     "detect_arm_events",
     "detect_events",
     "filtered_speed",
+    "gripper_states",
 ]
 
 #: Event types the detectors produce, with the meaning of their ``strength``.
@@ -44,6 +56,20 @@ EVENT_TYPES: dict[str, str] = {
     "force_onset": "peak force magnitude of the contact that starts here [N]",
     "force_release": "peak force magnitude of the contact that ends here [N]",
     "pause": "duration of the pause [s]",
+    "hands_closed": "number of grippers that are closed (every gripper of the demonstration)",
+    "hands_open": "number of grippers that are open (every gripper of the demonstration)",
+}
+
+#: What each event type means, in words a surgeon reading a rejection understands.
+EVENT_MEANING: dict[str, str] = {
+    "movement_cluster": "a slow-down of the instrument tip",
+    "gripper_close": "the gripper closing (a grasp)",
+    "gripper_open": "the gripper opening (a release)",
+    "force_onset": "a contact force building up",
+    "force_release": "a contact force being released",
+    "pause": "the instrument holding still",
+    "hands_closed": "both grippers closed together (the suture held by both instruments)",
+    "hands_open": "both grippers open together (the suture let go by both instruments)",
 }
 
 
@@ -56,13 +82,15 @@ class Event:
     type : str
         One of :data:`EVENT_TYPES`.
     time : float
-        When it happens [s], on the demonstration's clock.
+        When it happens (the state change) [s], on the demonstration's clock; also ``t_start``.
     arm : str
         The arm it was detected on.
     strength : float
         Type-specific magnitude (see :data:`EVENT_TYPES`).
     info : dict
-        Extra numbers (e.g. ``t_end`` of a pause, ``v_min`` of a cluster).
+        Extra numbers (e.g. ``v_min`` of a cluster).
+    t_end : float, optional
+        When the state it entered ends [s] (``>= time``); defaults to ``time`` (an instant).
     """
 
     type: str
@@ -70,9 +98,31 @@ class Event:
     arm: str
     strength: float
     info: Mapping[str, Any] = field(default_factory=dict)
+    t_end: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.t_end is None:
+            object.__setattr__(self, "t_end", float(self.time))
+        elif not self.t_end >= self.time - 1e-12:
+            raise InvalidInputError(f"Event {self.type!r} on arm {self.arm!r}: t_end {self.t_end!r} "
+                                    f"before its start {self.time!r}")
+
+    @property
+    def t_start(self) -> float:
+        """When the event happens [s] (same as ``time``)."""
+        return self.time
+
+    @property
+    def duration(self) -> float:
+        """How long the state it entered lasts [s]."""
+        return float(self.t_end) - self.time  # type: ignore[arg-type]
+
+    def anchor(self, at: str) -> float:
+        """``t_start`` for ``at="start"``, ``t_end`` for ``at="end"``."""
+        return self.time if at == "start" else float(self.t_end)  # type: ignore[arg-type]
 
     def as_dict(self) -> dict[str, Any]:
-        return {"type": self.type, "time": self.time, "arm": self.arm,
+        return {"type": self.type, "time": self.time, "t_end": self.t_end, "arm": self.arm,
                 "strength": self.strength, "info": dict(self.info)}
 
 
@@ -105,6 +155,9 @@ class EventConfig:
         Onset/release threshold as a fraction of the recording's peak force magnitude.
     force_min_duration_s : float
         Shorter contacts are spikes, not events.
+    gripper_min_s : float
+        Hysteresis in time: a gripper state (open or closed) that lasts less than this [s] is a
+        flicker of the angle and is merged into its neighbours (0 keeps every change).
     """
 
     speed_sigma_s: float = 0.05
@@ -117,6 +170,7 @@ class EventConfig:
     force_min_N: float = 0.2
     force_onset_fraction: float = 0.25
     force_min_duration_s: float = 0.1
+    gripper_min_s: float = 0.0
 
     def __post_init__(self) -> None:
         for k in ("speed_sigma_s", "cluster_min_peak_speed_m_s", "pause_speed_m_s",
@@ -127,6 +181,7 @@ class EventConfig:
             if not 0.0 < v < 1.0:
                 raise InvalidInputError(f"EventConfig.{k}: must be in (0, 1), got {v!r}")
         check_positive(self.force_min_duration_s, "EventConfig.force_min_duration_s", allow_zero=True)
+        check_positive(self.gripper_min_s, "EventConfig.gripper_min_s", allow_zero=True)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> EventConfig:
@@ -193,14 +248,18 @@ def _movement_clusters(arm: ArmRecording, cfg: EventConfig) -> list[Event]:
         # (or half the pause speed) above the minimum: where the arm comes to rest on a plateau.
         # Searched forward from the last sample of the movement before the slow-down (speed
         # above half its depth), so that a small twitch during the rest (a grasp) cannot hide
-        # the arrival.
+        # the arrival. The departure (the event's end) is the last sample of the basin at that
+        # level before the arm speeds up again.
         moving = np.flatnonzero(v[:i] > v_min + 0.5 * prom)
         peak = int(moving[-1]) if moving.size else 0
         level = v_min + max(0.02 * prom, 0.5 * cfg.pause_speed_m_s)
         below = np.flatnonzero(v[peak:i + 1] <= level)
         j = peak + int(below[0]) if below.size else int(i)
+        above = np.flatnonzero(v[i:] > level)
+        d = i + int(above[0]) - 1 if above.size else v.size - 1
         out.append(Event("movement_cluster", float(arm.time[j]), arm.name, float(strength),
-                         {"v_min_m_s": v_min, "v_peak_m_s": v_peak, "t_min": float(arm.time[i])}))
+                         {"v_min_m_s": v_min, "v_peak_m_s": v_peak, "t_min": float(arm.time[i])},
+                         t_end=float(arm.time[max(d, j)])))
     return out
 
 
@@ -219,25 +278,45 @@ def _pauses(arm: ArmRecording, cfg: EventConfig) -> list[Event]:
     for a, b in zip(starts, stops):
         dur = float(arm.time[b - 1] - arm.time[a])
         if dur >= cfg.pause_min_s:
-            out.append(Event("pause", float(arm.time[a]), arm.name, dur,
-                             {"t_end": float(arm.time[b - 1])}))
+            out.append(Event("pause", float(arm.time[a]), arm.name, dur, t_end=float(arm.time[b - 1])))
     return out
 
 
-def _gripper(arm: ArmRecording, cfg: EventConfig) -> list[Event]:
+def _debounce(state: np.ndarray, t: np.ndarray, min_s: float) -> np.ndarray:
+    """Hysteresis in time: runs of one state shorter than ``min_s`` take the preceding state
+    (the first run is kept: there is nothing before it to merge into)."""
+    if min_s <= 0 or state.size < 2:
+        return state
+    out = state.copy()
+    edges = np.flatnonzero(np.diff(out.astype(np.int8)) != 0) + 1
+    bounds = np.concatenate(([0], edges, [out.size]))
+    for a, b in zip(bounds[1:-1], bounds[2:]):
+        # Merged runs extend their predecessor, so compare with the running state.
+        if b < out.size and t[b] - t[a] < min_s:
+            out[a:b] = out[a - 1]
+    return out
+
+
+def gripper_states(arm: ArmRecording, cfg: EventConfig) -> tuple[np.ndarray, np.ndarray, float] | None:
+    """Debounced gripper state of one arm: (clock [s], closed (bool), size of a change).
+
+    From ``gripper_closed`` as given, or from ``gripper_angle`` by a Schmitt trigger (closed
+    below mid - h, open above mid + h, between the 5th and 95th percentile, h =
+    ``gripper_hysteresis`` x range) followed by hysteresis in time (``gripper_min_s``).
+    None when the arm has no gripper or its angle never moves by ``gripper_min_range_rad``.
+    """
     t = arm.gripper_time if arm.gripper_time is not None else arm.time
     if arm.gripper_closed is not None:
         closed = np.asarray(arm.gripper_closed, dtype=bool)
-        size = np.ones(len(closed))
+        size = 1.0
     elif arm.gripper_angle is not None:
         g = np.asarray(arm.gripper_angle, dtype=float)
         if g.size < 2:
-            return []
+            return None
         lo, hi = np.percentile(g, [5, 95])
         if hi - lo < cfg.gripper_min_range_rad:
-            return []
+            return None
         mid, h = 0.5 * (lo + hi), cfg.gripper_hysteresis * (hi - lo)
-        # Schmitt trigger: closed below mid - h, open above mid + h, else keep the last state.
         closed = np.empty(g.size, dtype=bool)
         state = bool(g[0] < mid)
         for i, x in enumerate(g):
@@ -246,15 +325,30 @@ def _gripper(arm: ArmRecording, cfg: EventConfig) -> list[Event]:
             elif x > mid + h:
                 state = False
             closed[i] = state
-        size = np.full(g.size, hi - lo)
+        size = float(hi - lo)
     else:
-        return []
-    out = []
+        return None
+    return np.asarray(t, dtype=float), _debounce(closed, np.asarray(t, dtype=float), cfg.gripper_min_s), size
+
+
+def _state_events(t: np.ndarray, closed: np.ndarray, arm: str, close_type: str, open_type: str,
+                  strength: float) -> list[Event]:
+    """One event per state change, lasting until the next change (or the recording's end)."""
     change = np.flatnonzero(np.diff(closed.astype(np.int8)) != 0) + 1
-    for i in change:
-        kind = "gripper_close" if closed[i] else "gripper_open"
-        out.append(Event(kind, float(t[i]), arm.name, float(size[i])))
+    ends = np.append(change[1:], closed.size - 1)
+    out = []
+    for i, j in zip(change, ends):
+        kind = close_type if closed[i] else open_type
+        out.append(Event(kind, float(t[i]), arm, strength, t_end=float(t[j])))
     return out
+
+
+def _gripper(arm: ArmRecording, cfg: EventConfig) -> list[Event]:
+    st = gripper_states(arm, cfg)
+    if st is None:
+        return []
+    t, closed, size = st
+    return _state_events(t, closed, arm.name, "gripper_close", "gripper_open", size)
 
 
 def _force(arm: ArmRecording, cfg: EventConfig) -> list[Event]:
@@ -280,24 +374,67 @@ def _force(arm: ArmRecording, cfg: EventConfig) -> list[Event]:
         elif state and x < off:
             state = False
         active[i] = state
-    out = []
+    contacts = []
     starts, stops = _runs(active)
     for a, b in zip(starts, stops):
-        if float(t[b - 1] - t[a]) < cfg.force_min_duration_s:
-            continue
+        if float(t[b - 1] - t[a]) >= cfg.force_min_duration_s:
+            contacts.append((a, b))
+    out = []
+    for k, (a, b) in enumerate(contacts):
         f_peak = float(mag[a:b].max())
-        out.append(Event("force_onset", float(t[a]), arm.name, f_peak))
+        t_rel = float(t[b]) if b < mag.size else float(t[-1])
+        out.append(Event("force_onset", float(t[a]), arm.name, f_peak, t_end=t_rel))
         if b < mag.size:  # a contact still on at the end of the recording is not released
-            out.append(Event("force_release", float(t[b]), arm.name, f_peak))
+            nxt = float(t[contacts[k + 1][0]]) if k + 1 < len(contacts) else float(t[-1])
+            out.append(Event("force_release", float(t[b]), arm.name, f_peak, t_end=nxt))
     return out
 
 
-#: Detector name -> (function, event types it produces).
+def _hands(demo: Demonstration, cfg: EventConfig) -> list[Event]:
+    """``hands_closed``/``hands_open``: all grippers closed/open at once (two or more grippers).
+
+    The debounced states of the arms are compared on the first gripper arm's clock (each
+    arm's state is taken from its own clock by the last sample at or before each instant).
+    """
+    states = {}
+    for name, arm in demo.arms.items():
+        st = gripper_states(arm, cfg)
+        if st is not None:
+            states[name] = st
+    if len(states) < 2:
+        return []
+    ref = next(iter(states.values()))[0]
+    cols = []
+    for t, closed, _ in states.values():
+        k = np.clip(np.searchsorted(t, ref, side="right") - 1, 0, t.size - 1)
+        cols.append(closed[k])
+    c = np.column_stack(cols)
+    n = c.shape[1]
+    # Joint state: 1 all closed, -1 all open, 0 mixed.
+    joint = np.where(c.all(axis=1), 1, np.where(~c.any(axis=1), -1, 0))
+    change = np.flatnonzero(np.diff(joint) != 0) + 1
+    ends = np.append(change[1:], joint.size - 1)
+    out = []
+    for i, j in zip(change, ends):
+        if joint[i] == 0:
+            continue
+        kind = "hands_closed" if joint[i] == 1 else "hands_open"
+        for name in states:
+            out.append(Event(kind, float(ref[i]), name, float(n), t_end=float(ref[j])))
+    return out
+
+
+#: Detector name -> (function, event types it produces); one arm at a time.
 DETECTORS: dict[str, tuple[Callable[[ArmRecording, EventConfig], list[Event]], tuple[str, ...]]] = {
     "movement_cluster": (_movement_clusters, ("movement_cluster",)),
     "pause": (_pauses, ("pause",)),
     "gripper": (_gripper, ("gripper_close", "gripper_open")),
     "force": (_force, ("force_onset", "force_release")),
+}
+
+#: Detectors that look at several arms at once: name -> (function, event types).
+DEMO_DETECTORS: dict[str, tuple[Callable[[Demonstration, EventConfig], list[Event]], tuple[str, ...]]] = {
+    "hands": (_hands, ("hands_closed", "hands_open")),
 }
 
 
@@ -326,7 +463,10 @@ def detect_events(demo: Demonstration, config: EventConfig | None = None) -> lis
     """
     if not isinstance(demo, Demonstration):
         raise InvalidInputError(f"demo: expected a Demonstration, got {type(demo).__name__}")
+    cfg = config or EventConfig()
     out: list[Event] = []
     for arm in demo.arms.values():
-        out.extend(detect_arm_events(arm, config))
+        out.extend(detect_arm_events(arm, cfg))
+    for fn, _ in DEMO_DETECTORS.values():
+        out.extend(fn(demo, cfg))
     return sorted(out, key=lambda e: (e.time, e.arm, e.type))

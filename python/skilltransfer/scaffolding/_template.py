@@ -49,6 +49,7 @@ except ModuleNotFoundError:  # pragma: no cover - Python 3.10
     import tomli as _toml  # type: ignore[no-redef]
 
 __all__ = [
+    "EventMatch",
     "FrameSpec",
     "TaskTemplate",
     "TaskletSpec",
@@ -62,6 +63,93 @@ __all__ = [
 
 class TemplateError(InvalidInputError):
     """A task template is malformed or inconsistent; the message says where and why."""
+
+
+@dataclass(frozen=True)
+class EventMatch:
+    """Which event starts or ends a tasklet (a template's ``start_event``/``end_event``).
+
+    In TOML either the event type alone (``end_event = "gripper_close"``) or an inline table
+    ``{ type = "gripper_close", arm = "left", min_hold_s = 1.2, at = "start" }``.
+
+    Attributes
+    ----------
+    type : str
+        Event type (:data:`~skilltransfer.scaffolding.EVENT_TYPES`).
+    arm : str or None
+        The arm whose event it is; None: the tasklet's own arm. Another arm's event lets a
+        tasklet end when the other hand acts (the loop ends when the other gripper opens).
+    at : {"start", "end"}
+        Which end of the event is the boundary: its start (the state change, default) or its
+        end (when the state it entered ends: a dwell ends where the pause ends).
+    min_hold_s : float
+        Only events whose state lasts at least this long [s] count (a grasp that holds, not
+        a re-grasp that opens again at once).
+    search : {"first", "last"}
+        Start events only: the first such event after the arm is free (default), or the last
+        one before the tasklet's end event (the primitive begins with the latest grasp).
+    optional : bool
+        Start events only: when there is no such event the tasklet starts where the arm is
+        free, instead of rejecting the demonstration.
+    """
+
+    type: str
+    arm: str | None = None
+    at: str = "start"
+    min_hold_s: float = 0.0
+    search: str = "first"
+    optional: bool = False
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"type": self.type, "arm": self.arm, "at": self.at, "min_hold_s": self.min_hold_s,
+                "search": self.search, "optional": self.optional}
+
+    def describe(self, own_arm: str) -> str:
+        """Words for messages: ``'gripper_close' on arm 'left' held >= 1.2 s``."""
+        out = f"{self.type!r} event on arm {self.arm or own_arm!r}"
+        if self.min_hold_s > 0:
+            out += f" lasting >= {self.min_hold_s:g} s"
+        if self.at == "end":
+            out += " (its end)"
+        return out
+
+
+_MATCH_KEYS = {"type", "arm", "at", "min_hold_s", "search", "optional"}
+
+
+def _parse_match(value: Any, key: str, where: str, arms: Sequence[str]) -> EventMatch | None:
+    if value is None:
+        return None
+    if isinstance(value, str):
+        value = {"type": value}
+    if not isinstance(value, dict):
+        raise TemplateError(f"{where}: {key} must be an event type or a table "
+                            f"{{ type = ..., arm = ..., min_hold_s = ... }}, got {value!r}")
+    extra = sorted(set(value) - _MATCH_KEYS)
+    if extra:
+        raise TemplateError(f"{where}: {key}: unknown key(s) {extra}; allowed are {sorted(_MATCH_KEYS)}")
+    typ = value.get("type")
+    if typ not in EVENT_TYPES:
+        raise TemplateError(f"{where}: {key} {typ!r} is an event type no detector produces; "
+                            f"detectors produce {sorted(EVENT_TYPES)}")
+    arm = value.get("arm")
+    if arm is not None and arm not in arms:
+        raise TemplateError(f"{where}: {key}.arm {arm!r} is not an arm of the task; arms are {list(arms)}")
+    at = value.get("at", "start")
+    if at not in ("start", "end"):
+        raise TemplateError(f"{where}: {key}.at must be \"start\" or \"end\", got {at!r}")
+    hold = value.get("min_hold_s", 0.0)
+    if isinstance(hold, bool) or not isinstance(hold, (int, float)) or not hold >= 0:
+        raise TemplateError(f"{where}: {key}.min_hold_s must be a number >= 0, got {hold!r}")
+    search = value.get("search", "first")
+    optional = value.get("optional", False)
+    if key == "end_event" and (search != "first" or optional):
+        raise TemplateError(f"{where}: end_event takes no 'search' or 'optional' (only start_event does)")
+    if search not in ("first", "last"):
+        raise TemplateError(f"{where}: {key}.search must be \"first\" or \"last\", got {search!r}")
+    if not isinstance(optional, bool):
+        raise TemplateError(f"{where}: {key}.optional must be true or false, got {optional!r}")
+    return EventMatch(typ, arm, at, float(hold), search, optional)
 
 
 @dataclass(frozen=True)
@@ -95,6 +183,11 @@ class TaskletSpec:
     min_duration_s : float
         A matched primitive shorter than this [s] is no instance of the tasklet (a twitch that
         happens to end in the right event); the demonstration is rejected.
+    label : str or None
+        The annotation label this tasklet corresponds to (e.g. the JIGSAWS gesture ``"G13"``);
+        used to evaluate a segmentation against a demonstration's label track.
+    start_match, end_match : EventMatch or None
+        The full event specifications (``start_event``/``end_event`` hold their types).
     """
 
     id: str
@@ -108,12 +201,25 @@ class TaskletSpec:
     params: Mapping[str, Any] = field(default_factory=dict)
     index: int = 0
     min_duration_s: float = 0.0
+    label: str | None = None
+    start_match: EventMatch | None = None
+    end_match: EventMatch | None = None
+
+    def __post_init__(self) -> None:
+        # Specs built in code with only the type strings get default matches.
+        if self.start_match is None and self.start_event is not None:
+            object.__setattr__(self, "start_match", EventMatch(self.start_event))
+        if self.end_match is None and self.end_event is not None:
+            object.__setattr__(self, "end_match", EventMatch(self.end_event))
 
     def as_dict(self) -> dict[str, Any]:
         return {"id": self.id, "arm": self.arm, "type": self.type, "end_event": self.end_event,
                 "start_event": self.start_event, "follows": self.follows,
                 "wait_for": list(self.wait_for), "frame": self.frame,
-                "params": dict(self.params), "index": self.index, "min_duration_s": self.min_duration_s}
+                "params": dict(self.params), "index": self.index, "min_duration_s": self.min_duration_s,
+                "label": self.label,
+                "start_match": None if self.start_match is None else self.start_match.as_dict(),
+                "end_match": None if self.end_match is None else self.end_match.as_dict()}
 
 
 @dataclass(frozen=True)
@@ -317,7 +423,7 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
         raise TemplateError(W("missing [[arms.<arm>]] tasklet tables"))
     specs: list[TaskletSpec] = []
     allowed_keys = {"id", "type", "end_event", "start_event", "follows", "wait_for", "frame", "params",
-                    "min_duration_s"}
+                    "min_duration_s", "label"}
     for arm, items in arm_tables.items():
         if arm not in arms:
             raise TemplateError(W(f"[[arms.{arm}]]: unknown arm {arm!r}; [task].arms declares {arms}"))
@@ -338,11 +444,14 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
             if ttype not in known_types:
                 raise TemplateError(W(f"{where}: unknown tasklet type {ttype!r}; "
                                       f"installed types are {sorted(known_types)}"))
-            for key in ("end_event", "start_event"):
-                ev = item.get(key)
-                if ev is not None and ev not in EVENT_TYPES:
-                    raise TemplateError(W(f"{where}: {key} {ev!r} is an event type no detector produces; "
-                                          f"detectors produce {sorted(EVENT_TYPES)}"))
+            try:
+                start_m = _parse_match(item.get("start_event"), "start_event", where, arms)
+                end_m = _parse_match(item.get("end_event"), "end_event", where, arms)
+            except TemplateError as exc:
+                raise TemplateError(W(str(exc))) from None
+            label = item.get("label")
+            if label is not None and (not isinstance(label, str) or not label):
+                raise TemplateError(W(f"{where}: label must be a non-empty string, got {label!r}"))
             follows = item.get("follows")
             if item.get("end_event") is None and follows is None:
                 raise TemplateError(W(f"{where}: needs an end_event (only synchronised tasklets may "
@@ -361,8 +470,10 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
             mind = item.get("min_duration_s", 0.0)
             if isinstance(mind, bool) or not isinstance(mind, (int, float)) or not mind >= 0:
                 raise TemplateError(W(f"{where}: min_duration_s must be a number >= 0, got {mind!r}"))
-            specs.append(TaskletSpec(tid, arm, ttype, item.get("end_event"), item.get("start_event"),
-                                     follows, tuple(wait_for), frame, params, i, float(mind)))
+            specs.append(TaskletSpec(tid, arm, ttype, end_m.type if end_m else None,
+                                     start_m.type if start_m else None,
+                                     follows, tuple(wait_for), frame, params, i, float(mind), label,
+                                     start_m, end_m))
     ids = [s.id for s in specs]
     dup = sorted({i for i in ids if ids.count(i) > 1})
     if dup:
