@@ -19,11 +19,23 @@ def _knot(out: pathlib.Path) -> dict:
     return run_knot_job(out / "knot")
 
 
-JOBS: dict[str, tuple[str, Callable[[pathlib.Path], dict]]] = {
+def _jigsaws(out: pathlib.Path, data: pathlib.Path | None = None) -> dict:
+    from ..errors import InvalidInputError
+    from ..pipelines.jigsaws import run_jigsaws_job
+
+    if data is None:
+        raise InvalidInputError("demo jigsaws: needs --data DIR, a folder with the JIGSAWS Knot_Tying trials "
+                                "(e.g. tar xJf Knot_Tying.tar.xz -C DIR)")
+    return run_jigsaws_job(data, out / "jigsaws")
+
+
+JOBS: dict[str, tuple[str, Callable[..., dict]]] = {
     "lasa": ("segment LASA handwriting demonstrations, write a PNG and a JSON summary",
              lambda out: run_lasa_segmentation(out / "lasa")),
     "knot": ("learn the three-instrument knot from 30 synthetic demonstrations, instantiate it at a "
              "shifted organ; report, trajectory and PNGs in out/knot", _knot),
+    "jigsaws": ("segment the real JIGSAWS knot-tying trials in --data DIR against their gestures (all "
+                "surgeons and leave-one-surgeon-out), learn, instantiate shifted, execute; out/jigsaws", _jigsaws),
 }
 #: ``skilltransfer demo`` without a job name runs the knot job, as the README says.
 DEFAULT_JOB = "knot"
@@ -35,9 +47,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"which job (default {DEFAULT_JOB}): " +
                         "; ".join(f"{k}: {v[0]}" for k, v in sorted(JOBS.items())))
     p.add_argument("--out", default="out", type=pathlib.Path, help="output folder (default out/)")
+    p.add_argument("--data", type=pathlib.Path, help="input data folder of jobs that need one (jigsaws)")
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    JOBS[args.job][1](args.out)
+    job = JOBS[args.job][1]
+    if args.job == "jigsaws":
+        job(args.out, args.data)
+    else:
+        job(args.out)
     return 0

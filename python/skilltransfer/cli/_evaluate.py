@@ -1,0 +1,47 @@
+"""``skilltransfer evaluate segmentation TEMPLATE TRIAL... --out DIR``: score a template's
+decomposition against the trials' label tracks (e.g. JIGSAWS gestures)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("evaluate", help="evaluate a method against annotated recordings")
+    what = p.add_subparsers(dest="what", required=True, metavar="WHAT")
+    s = what.add_parser(
+        "segmentation", help="tasklet spans of a template against the trials' labelled intervals",
+        description="Decompose each trial with the template and compare every labelled tasklet "
+                    "(label = \"G13\" in the template) with the trial's label track: acceptance, "
+                    "intersection over union, start/end boundary errors per trial and overall. "
+                    "Writes DIR/report.json and a PNG per trial; prints the overall summary as JSON.")
+    s.add_argument("template", help="task template (TOML) whose tasklets declare labels")
+    s.add_argument("trials", nargs="+", help="trial files with labels (JIGSAWS .txt in the dataset layout, .npz, .csv)")
+    s.add_argument("--out", required=True, type=pathlib.Path, help="output folder")
+    s.add_argument("--track", default="gestures", help="label track to compare with (default: gestures)")
+    s.add_argument("--no-plots", action="store_true", help="skip the per-trial PNGs")
+    s.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    s.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..io import load_demonstration
+    from ..scaffolding import load_template
+    from ..scaffolding.evaluation import evaluate_segmentation, write_segmentation_report
+
+    tpl = load_template(args.template)
+    demos = [load_demonstration(p) for p in args.trials]  # a bad file: one clear line, exit 2
+
+    def progress(i: int, n: int, t) -> None:
+        if not args.quiet:
+            verdict = f"accepted, mean IoU {t.mean_iou:.2f}" if t.accepted else f"REJECTED: {t.reason}"
+            print(f"[evaluate] [{i + 1}/{n}] {t.name}: {verdict}", file=sys.stderr, flush=True)
+
+    rep = evaluate_segmentation(tpl, demos, names=[str(p) for p in args.trials], track=args.track,
+                                progress=progress)
+    path = write_segmentation_report(rep, tpl, demos, args.out, plots=not args.no_plots)
+    print(json.dumps({"report": str(path), **rep.summary()}, indent=1))
+    return 0

@@ -1,0 +1,101 @@
+"""Segmentation evaluation against label tracks: IoU and boundary errors in closed form,
+rejections with the gesture named, leave-one-group-out bookkeeping, the CLI."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from skilltransfer import Demonstration
+from skilltransfer.errors import InvalidInputError
+from skilltransfer.scaffolding import parse_template
+from skilltransfer.scaffolding.evaluation import (
+    evaluate_segmentation,
+    label_intervals,
+    leave_one_group_out,
+    plot_trial,
+    write_segmentation_report,
+)
+from test_event_intervals import TEMPLATE, _two_hands
+
+# Frames are 1-based at 30 Hz: frame k is at (k - 1) / 30 s.
+GESTURES = [[1, 91, "A"], [91, 166, "B"], [166, 200, "C"]]
+
+
+def _demo(name="T_A001", gestures=GESTURES):
+    d = _two_hands()
+    return Demonstration(d.arms, {"trial": name, "rate_hz": 30.0, "gestures": gestures})
+
+
+def test_iou_and_boundary_errors_in_closed_form():
+    tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
+    rep = evaluate_segmentation(tpl, [_demo()])
+    (trial,) = rep.trials
+    assert trial.accepted
+    by = {s.tasklet: s for s in trial.scores}
+    assert set(by) == {"reach", "hold"}  # the unlabelled dwell is not scored
+    # reach: [0.0, 3.0] (the arm is at rest but moves a little: trimmed lead-in only if it rests).
+    r = by["reach"]
+    assert (r.label_start, r.label_end) == (0.0, 3.0)
+    assert r.iou == pytest.approx((r.t_end - max(r.t_start, 0.0)) / (3.0 - min(r.t_start, 0.0)))
+    h = by["hold"]
+    assert (h.t_start, h.t_end) == pytest.approx((3.0, 4.5))
+    assert h.iou == pytest.approx(1.5 / 2.5)
+    assert h.start_error_s == pytest.approx(0.0) and h.end_error_s == pytest.approx(1.0)
+    s = rep.summary()
+    assert s["accepted"] == 1 and s["acceptance"] == 1.0
+    assert s["mean_iou"] == pytest.approx(np.mean([r.iou, h.iou]), abs=1e-4)
+
+
+def test_missing_label_scores_zero_and_adjacent_labels_merge():
+    g = [[1, 46, "A"], [46, 91, "A"], [166, 200, "C"]]  # no B; A split in two
+    assert label_intervals(_demo(gestures=g))[0] == (0.0, 3.0, "A")
+    tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
+    (trial,) = evaluate_segmentation(tpl, [_demo(gestures=g)]).trials
+    hold = next(s for s in trial.scores if s.tasklet == "hold")
+    assert hold.iou == 0.0 and hold.start_error_s is None
+
+
+def test_rejection_names_the_gesture():
+    tpl = parse_template(TEMPLATE.replace("min_hold_s = 0.8", "min_hold_s = 5.0"), tasklet_types=["linear"])
+    (trial,) = evaluate_segmentation(tpl, [_demo()]).trials
+    assert not trial.accepted and trial.label == "A" and trial.tasklet == "reach"
+    assert trial.reason.startswith("gesture A (reach) was not found where the template expects it")
+
+
+def test_no_labels_is_an_error():
+    tpl = parse_template(TEMPLATE.replace('label = "A"\n', "").replace('label = "B"\n', ""),
+                         tasklet_types=["linear"])
+    with pytest.raises(InvalidInputError, match="no tasklet declares a label"):
+        evaluate_segmentation(tpl, [_demo()])
+    tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
+    with pytest.raises(InvalidInputError, match="no label track 'gestures'"):
+        evaluate_segmentation(tpl, [_two_hands()])
+
+
+def test_leave_one_group_out_never_uses_the_left_out_group():
+    """Group X's trials only work with hold 0.8, group Y's only with 1.5 (its hand-over is the
+    second one): each fold must pick the other group's value, so both left-out groups fail."""
+    tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
+    gx = [[1, 91, "A"], [91, 136, "B"]]          # A ends at 3.0, B ends at 4.5
+    gy = [[181, 241, "A"], [241, 301, "B"]]      # A 6.0-8.0, B 8.0-10.0
+    demos = [_demo("T_X001", gx), _demo("T_X002", gx), _demo("T_Y001", gy), _demo("T_Y002", gy)]
+    grid = {"hold": (("reach.end_event.min_hold_s",), (0.8, 1.5))}
+    lo = leave_one_group_out(tpl, demos, ["X", "X", "Y", "Y"], grid)
+    assert lo["folds"]["X"]["settings"] == {"hold": 1.5}
+    assert lo["folds"]["Y"]["settings"] == {"hold": 0.8}
+    best_on_own = max(c["mean_iou"] for c in lo["candidates"])
+    assert lo["pooled"]["mean_iou"] < best_on_own
+
+
+def test_report_and_plot_files(tmp_path):
+    tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
+    demos = [_demo("T_A001"), _demo("T_A002", gestures=[[1, 91, "A"]])]
+    rep = evaluate_segmentation(tpl, demos)
+    fig = plot_trial(tpl, demos[0], rep.outcomes[0], rep.trials[0])
+    assert len(fig.axes) == 3
+    path = write_segmentation_report(rep, tpl, demos, tmp_path)
+    doc = json.loads(path.read_text())
+    assert doc["overall"]["trials"] == 2 and [t["plot"] for t in doc["trials"]] == ["T_A001.png", "T_A002.png"]
+    assert (tmp_path / "T_A001.png").read_bytes()[:4] == b"\x89PNG"
