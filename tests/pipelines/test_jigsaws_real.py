@@ -81,3 +81,31 @@ def test_cli_evaluate_segmentation_writes_report_and_plots(data_dir, tmp_path, c
     bad = tmp_path / "bad.txt"
     bad.write_text("1 2 3\n")
     assert main(["evaluate", "segmentation", str(TEMPLATE), str(bad), "--out", str(tmp_path / "x")]) == 2
+
+
+def test_learned_knot_executes_shifted_in_the_two_arm_scene(trials):
+    """Knowledge base from the accepted real trials, mapped into the scene, instantiated with
+    the task frame shifted by (10, 5, 0) mm: inside the trocar limits, no collisions."""
+    np = pytest.importorskip("numpy")
+    sim = pytest.importorskip("skilltransfer.sim")
+    from skilltransfer.pipelines.jigsaws import map_into_scene, scene_mapping, trocar_check
+    from skilltransfer.scaffolding import instantiate_task, learn_task, load_template
+
+    tpl = load_template(TEMPLATE)
+    T = scene_mapping(trials)
+    site = sim.organ_frame_origin(sim.ORGAN_CENTER) + [0.0, 0.0, 0.035]
+    res = learn_task(tpl, [map_into_scene(d, T, site) for d in trials])
+    assert len(res.accepted) >= 8
+    shift = np.array([0.01, 0.005, 0.0])
+    T_task = np.eye(4)
+    T_task[:3, 3] = site + shift
+    inst = instantiate_task(res.knowledge_base, {"task": T_task}, rate_hz=50.0)
+    # Rigid: the learned start of the first reach moved with the task frame.
+    f = res.knowledge_base.features["reach_suture"]
+    assert np.allclose(inst.primitives["reach_suture"].position[0], np.asarray(f["start"]) + site + shift, atol=1e-9)
+    check = trocar_check(inst.trajectory)
+    assert check["inside"], check
+    rep = sim.execute_trajectory(inst.trajectory, scene="two_arm", rate_hz=50.0,
+                                 organ_position=tuple(np.asarray(sim.ORGAN_CENTER) + shift))
+    assert rep["collisions"]["total"] == 0, rep["collisions"]
+    assert rep["interventions"]["total"] == 0

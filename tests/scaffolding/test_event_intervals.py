@@ -132,13 +132,15 @@ def test_rejection_names_out_of_order_events():
         decompose(tpl, demo, detect_events(demo, tpl.events), trim_rest=False)
     assert exc.value.tasklet == "reach"
     assert "'hands_closed' event on arm 'right' lasting >= 5 s" in exc.value.reason
-    # An event that exists but before the arm is free is reported as out of order.
-    tpl3 = parse_template(TEMPLATE.replace('end_event = { type = "gripper_open", arm = "left" }',
-                                           'end_event = { type = "gripper_open", arm = "left", min_hold_s = 3.0 }'),
-                          tasklet_types=["linear"])
+    # An event that exists, but only before the tasklet may start, is reported as out of
+    # order: the right gripper is open for 1 s only at 4-5 s, before the hand-over at 8 s.
+    tpl3 = parse_template(TEMPLATE.replace('min_hold_s = 0.8', 'min_hold_s = 2.5').replace(
+        'end_event = { type = "gripper_open", arm = "left" }',
+        'end_event = { type = "gripper_open", arm = "right", min_hold_s = 0.99 }'), tasklet_types=["linear"])
     with pytest.raises(DemonstrationRejected) as exc:
         decompose(tpl3, demo, detect_events(demo, tpl3.events), trim_rest=False)
-    assert exc.value.tasklet == "hold" and "out of order" in exc.value.reason
+    assert exc.value.tasklet == "hold"
+    assert "the last one came earlier, at t=4.00 s (out of order)" in exc.value.reason
 
 
 @pytest.mark.parametrize("bad, msg", [

@@ -14,6 +14,9 @@ from skilltransfer.synthetic import generate_jigsaws_trial
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 TEMPLATE = ROOT / "examples/templates/jigsaws_knot_tying.toml"
+#: The generated trials follow the gesture vocabulary's hands, not the real recordings' (see
+#: the file's header); their own one-throw template decomposes them.
+TEMPLATE_SYNTHETIC = pathlib.Path(__file__).resolve().parent / "data" / "jigsaws_synthetic_one_throw.toml"
 
 
 @pytest.fixture(scope="module")
@@ -34,7 +37,7 @@ def _gesture_spans(demo):
 
 def test_template_learns_every_generated_trial(trials):
     _, paths = trials
-    tpl = load_template(TEMPLATE)
+    tpl = load_template(TEMPLATE_SYNTHETIC)
     demos = [load_jigsaws_trial(p) for p in paths]
     res = learn_task(tpl, demos)
     assert all(o.accepted for o in res.outcomes), [(o.name, o.tasklet, o.reason) for o in res.rejected]
@@ -72,7 +75,7 @@ VARIANTS = {
 
 def test_odd_trials_are_learned_or_rejected_with_a_reason(trials, tmp_path, capsys):
     _, paths = trials
-    tpl = load_template(TEMPLATE)
+    tpl = load_template(TEMPLATE_SYNTHETIC)
     files = [_write_variant(paths[0], tmp_path / "kinematics" / "AllGestures" / f"odd_{k}.txt", fn)
              for k, fn in VARIANTS.items()]
     for f in files:
@@ -85,7 +88,7 @@ def test_odd_trials_are_learned_or_rejected_with_a_reason(trials, tmp_path, caps
         assert o.accepted or o.reason, f.name
         assert "internal error" not in o.reason, (f.name, o.reason)
     # Through the command line, with the good trials: never a traceback, every file accounted for.
-    rc = main(["learn", str(TEMPLATE), *map(str, files), *map(str, paths), "--kb", str(tmp_path / "kb"), "--quiet"])
+    rc = main(["learn", str(TEMPLATE_SYNTHETIC), *map(str, files), *map(str, paths), "--kb", str(tmp_path / "kb"), "--quiet"])
     assert rc == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["demonstrations"] == len(files) + len(paths)

@@ -46,6 +46,7 @@ __all__ = [
     "run_jigsaws_job",
     "scene_mapping",
     "surgeon_of",
+    "trocar_check",
 ]
 
 #: The shipped template (package data, identical to examples/templates/).
@@ -54,11 +55,12 @@ JIGSAWS_TEMPLATE = "jigsaws_knot_tying.toml"
 #: Settings tuned leave-one-surgeon-out: name -> (template keys, candidates). Both throws share
 #: a value. Small on purpose: three thresholds with a physical meaning, three values each.
 LOSO_GRID: dict[str, tuple[tuple[str, ...], tuple[Any, ...]]] = {
-    "gripper_min_s": (("events.gripper_min_s",), (0.1, 0.2, 0.3)),
     "handover_hold_s": (("reach_suture.end_event.min_hold_s", "reach_suture_2.end_event.min_hold_s"),
                         (0.6, 1.0, 1.4)),
+    "reach_open_hold_s": (("make_loop.end_event.min_hold_s", "make_loop_2.end_event.min_hold_s"),
+                          (0.0, 0.5, 0.9)),
     "grasp_hold_s": (("reach_tail.end_event.min_hold_s", "reach_tail_2.end_event.min_hold_s"),
-                     (0.8, 1.2, 1.6)),
+                     (1.2, 1.6, 2.0)),
 }
 
 _TRIAL = re.compile(r"^(?P<task>.+)_(?P<surgeon>[A-Z])(?P<trial>\d{3})$")
@@ -258,7 +260,9 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
                                  rate_hz=rate_hz, out_dir=out / "sim")
             report["simulation"] = _jsonable(sim_report, max_len=256)
             report["collisions"] = _collision_summary(sim_report)
-            report["trocar_limits"] = _trocar_summary(sim_report)
+            report["trocar_limits"] = {**trocar_check(inst.trajectory),
+                                       "rcm_error_max_m": sim_report.get("rcm_error_max_m"),
+                                       "safety_interventions": (sim_report.get("interventions") or {}).get("total")}
             say(f"executed in the two-arm scene: collisions {report['collisions'].get('total')}, "
                 f"trocar limits {report['trocar_limits']}")
         except Exception as exc:  # noqa: BLE001 - the simulation is an add-on; its failure is reported
@@ -275,10 +279,15 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
     return report
 
 
-def _trocar_summary(sim_report: Mapping[str, Any]) -> dict[str, Any]:
-    """Whether every executed tick stayed inside the trocar limits (from the sim's report)."""
-    inter = sim_report.get("interventions", {}) or {}
-    counts = inter.get("counts", inter) if isinstance(inter, Mapping) else {}
-    limit_keys = {k: v for k, v in counts.items() if "limit" in str(k) or "trocar" in str(k)} if isinstance(counts, Mapping) else {}
-    return {"interventions": limit_keys, "rcm_error_max_m": sim_report.get("rcm_error_max_m"),
-            "inside": not any(limit_keys.values())}
+def trocar_check(traj: Demonstration) -> dict[str, Any]:
+    """Per arm, how many ticks of ``traj`` the scene's trocar cannot reach (depth, yaw or pitch
+    limit; :class:`~skilltransfer.kinematics.TrocarLimits`), by the trocar's inverse kinematics."""
+    from ..sim import TrocarStatus, scene_trocar
+
+    out: dict[str, Any] = {}
+    for name in traj.arm_names:
+        _, _, st = scene_trocar(name).inverse_batch(np.ascontiguousarray(traj[name].position), strict=False)
+        st = np.asarray(st).ravel()
+        out[name] = {TrocarStatus(int(k)).name: int(n) for k, n in zip(*np.unique(st, return_counts=True))}
+    out["inside"] = all(set(v) <= {"ok"} for k, v in out.items() if isinstance(v, dict))
+    return out
