@@ -19,13 +19,23 @@ from skilltransfer.scaffolding.evaluation import (
 )
 from test_event_intervals import TEMPLATE, _two_hands
 
-# Frames are 1-based at 30 Hz: frame k is at (k - 1) / 30 s.
-GESTURES = [[1, 91, "A"], [91, 166, "B"], [166, 200, "C"]]
+from skilltransfer.labels import LabelTrack
+
+#: (start [s], end [s], label)
+GESTURES = [(0.0, 3.0, "A"), (3.0, 5.5, "B"), (5.5, 6.6, "C")]
 
 
 def _demo(name="T_A001", gestures=GESTURES):
     d = _two_hands()
-    return Demonstration(d.arms, {"trial": name, "rate_hz": 30.0, "gestures": gestures})
+    track = LabelTrack([g[0] for g in gestures], [g[1] for g in gestures], [g[2] for g in gestures],
+                       name="gestures")
+    return Demonstration(d.arms, {"trial": name, "rate_hz": 30.0}).with_labels(gestures=track)
+
+
+def _legacy_demo(rows):
+    """A demonstration from before label tracks: JIGSAWS frame rows in the metadata (1-based
+    frames at 30 Hz, a gesture of frames a..b spanning [(a - 1) / 30, b / 30])."""
+    return Demonstration(_two_hands().arms, {"trial": "T_L001", "rate_hz": 30.0, "gestures": rows})
 
 
 def test_iou_and_boundary_errors_in_closed_form():
@@ -49,10 +59,10 @@ def test_iou_and_boundary_errors_in_closed_form():
 
 
 def test_missing_label_scores_zero_and_adjacent_labels_merge():
-    g = [[1, 46, "A"], [46, 91, "A"], [166, 200, "C"]]  # no B; A split in two
-    assert label_intervals(_demo(gestures=g))[0] == (0.0, 3.0, "A")
+    rows = [[1, 45, "A"], [46, 90, "A"], [166, 200, "C"]]  # no B; A split in two
+    assert label_intervals(_legacy_demo(rows)) == [(0.0, 3.0, "A"), (5.5, 200 / 30, "C")]
     tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
-    (trial,) = evaluate_segmentation(tpl, [_demo(gestures=g)]).trials
+    (trial,) = evaluate_segmentation(tpl, [_legacy_demo(rows)]).trials
     hold = next(s for s in trial.scores if s.tasklet == "hold")
     assert hold.iou == 0.0 and hold.start_error_s is None
 
@@ -78,8 +88,8 @@ def test_leave_one_group_out_never_uses_the_left_out_group():
     """Group X's trials only work with hold 0.8, group Y's only with 1.5 (its hand-over is the
     second one): each fold must pick the other group's value, so both left-out groups fail."""
     tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
-    gx = [[1, 91, "A"], [91, 136, "B"]]          # A ends at 3.0, B ends at 4.5
-    gy = [[181, 241, "A"], [241, 301, "B"]]      # A 6.0-8.0, B 8.0-10.0
+    gx = [(0.0, 3.0, "A"), (3.0, 4.5, "B")]
+    gy = [(6.0, 8.0, "A"), (8.0, 10.0, "B")]
     demos = [_demo("T_X001", gx), _demo("T_X002", gx), _demo("T_Y001", gy), _demo("T_Y002", gy)]
     grid = {"hold": (("reach.end_event.min_hold_s",), (0.8, 1.5))}
     lo = leave_one_group_out(tpl, demos, ["X", "X", "Y", "Y"], grid)
@@ -91,7 +101,7 @@ def test_leave_one_group_out_never_uses_the_left_out_group():
 
 def test_report_and_plot_files(tmp_path):
     tpl = parse_template(TEMPLATE, tasklet_types=["linear"])
-    demos = [_demo("T_A001"), _demo("T_A002", gestures=[[1, 91, "A"]])]
+    demos = [_demo("T_A001"), _demo("T_A002", gestures=[(0.0, 3.0, "A")])]
     rep = evaluate_segmentation(tpl, demos)
     fig = plot_trial(tpl, demos[0], rep.outcomes[0], rep.trials[0])
     assert len(fig.axes) == 3

@@ -99,7 +99,7 @@ def load_jigsaws_folder(data_dir: str | pathlib.Path, task: str = "Knot_Tying") 
     demos = []
     for f in sorted(kin.glob(f"{task}_*.txt")):
         d = load_jigsaws_trial(f)
-        has = "gestures" in (getattr(d, "labels", None) or {}) or "gestures" in d.metadata
+        has = "gestures" in d.labels
         if has:
             demos.append(d)
     if not demos:
@@ -128,8 +128,8 @@ def scene_mapping(demos: Sequence[Demonstration], *, organ_position: Sequence[fl
 
 
 def map_into_scene(demo: Demonstration, T_scene_psm: Mapping[str, np.ndarray], site: np.ndarray) -> Demonstration:
-    """``demo`` with each arm's positions/orientations in the scene frame and its task frame
-    (``metadata["frames"]["task"]``) at ``site``."""
+    """``demo`` with each arm's positions/orientations in the scene frame and its named frame
+    ``task`` (``demo.frames["task"]``) at ``site`` (axes of the scene)."""
     arms = {}
     for name, arm in demo.arms.items():
         T = T_scene_psm.get(name)
@@ -141,8 +141,9 @@ def map_into_scene(demo: Demonstration, T_scene_psm: Mapping[str, np.ndarray], s
         if arm.orientation is not None:
             kw["orientation"] = np.einsum("ij,njk->nik", R, arm.orientation)
         arms[name] = replace(arm, **kw)
-    out = replace(demo, arms=arms)
-    return out.with_metadata(frames={"task": [float(x) for x in site]})
+    T_task = np.eye(4)
+    T_task[:3, 3] = site
+    return Demonstration(arms, demo.metadata, demo.labels, demo.frames).with_frames(task=T_task)
 
 
 def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *,

@@ -154,10 +154,10 @@ def label_intervals(demo: Demonstration, track: str = "gestures") -> list[tuple[
     """The labelled intervals ``(start [s], end [s], label)`` of ``demo``'s label track.
 
     Read from ``demo.labels[track]`` (a :class:`~skilltransfer.labels.LabelTrack`) or, for
-    recordings loaded before label tracks existed, from ``metadata[track]`` as JIGSAWS
-    ``[start_frame, end_frame, label]`` rows (1-based frames at ``metadata["rate_hz"]``, a
-    gesture spanning its frames' sample times). Adjacent intervals with the same label are
-    merged (JIGSAWS splits some gestures in two).
+    files written before label tracks existed, from ``metadata[track]`` as JIGSAWS
+    ``[start_frame, end_frame, label]`` rows (1-based frames at ``metadata["rate_hz"]``, read
+    as :func:`skilltransfer.io.load_jigsaws_trial` does: ``[(a - 1) / rate, b / rate]``). Adjacent
+    intervals with the same label are merged (JIGSAWS splits some gestures in two).
 
     Raises
     ------
@@ -171,7 +171,7 @@ def label_intervals(demo: Demonstration, track: str = "gestures") -> list[tuple[
         raw = [(float(i.start), float(i.end), str(i.label)) for i in lt.intervals()]
     elif track in demo.metadata:
         rate = float(demo.metadata.get("rate_hz", 30.0))
-        raw = [((float(a) - 1) / rate, (float(b) - 1) / rate, str(g)) for a, b, g in demo.metadata[track]]
+        raw = [((float(a) - 1) / rate, float(b) / rate, str(g)) for a, b, g in demo.metadata[track]]
     else:
         raise InvalidInputError(f"demonstration {demo.metadata.get('trial', '')!r}: no label track "
                                 f"{track!r} (labels: {sorted(labels)}, metadata: {sorted(demo.metadata)})")
