@@ -58,6 +58,7 @@ from ._learn import (
                         make_tasklet,
                         process_demonstration,
 )
+from ._overrides import dump_toml, template_with
 from ._smoothing import SmoothingConfig, smooth_arm, smooth_demonstration, smoothing_knots
 from ._template import (
                         EventMatch,
@@ -100,6 +101,7 @@ __all__ = [
                         "demo_frames",
                         "detect_arm_events",
                         "detect_events",
+                        "dump_toml",
                         "filtered_speed",
                         "gripper_states",
                         "fit_plane",
@@ -117,6 +119,7 @@ __all__ = [
                         "project_to_rotation",
                         "resample_uniform_time",
                         "similarity_transform",
+                        "template_with",
                         "smooth_arm",
                         "smooth_demonstration",
                         "smoothing_knots",

@@ -19,6 +19,8 @@ EVENT_STYLE = {
     "force_onset": ("tab:purple", ">"),
     "force_release": ("tab:brown", "<"),
     "pause": ("tab:cyan", "s"),
+    "hands_closed": ("tab:pink", "D"),
+    "hands_open": ("tab:olive", "d"),
 }
 
 
@@ -62,6 +64,8 @@ def plot_events(demo: Demonstration, smoothed: Demonstration, events: list[Event
             if e.arm != name:
                 continue
             c, m = EVENT_STYLE.get(e.type, ("k", "x"))
+            if e.type == "pause":  # an interval event: shade rest from its start to its end
+                ax.axvspan(e.time, e.t_end, color=c, alpha=0.15, lw=0)
             ax.axvline(e.time, color=c, lw=0.8, alpha=0.8)
             ax.plot([e.time], [top * 0.92], marker=m, color=c, ms=7, ls="none")
         ax.set_ylabel(f"{name}\nspeed [mm/s]")
