@@ -109,3 +109,23 @@ def test_learned_knot_executes_shifted_in_the_two_arm_scene(trials):
                                  organ_position=tuple(np.asarray(sim.ORGAN_CENTER) + shift))
     assert rep["collisions"]["total"] == 0, rep["collisions"]
     assert rep["interventions"]["total"] == 0
+
+
+@pytest.mark.parametrize("factor", [0.5, 2.0])
+def test_segmentation_does_not_depend_on_the_motion_scaling(trials, factor):
+    """All tip speeds times a factor (another master-slave scaling): the same primitives. The
+    boundaries are gripper events and the one speed threshold used (the rest cut from a
+    primitive's start) scales with each arm's median speed (speed_reference_m_s)."""
+    from dataclasses import replace
+
+    from skilltransfer import Demonstration
+    from skilltransfer.scaffolding import decompose, detect_events, load_template
+
+    tpl = load_template(TEMPLATE)
+    for d in trials[:4]:
+        base = decompose(tpl, d, detect_events(d, tpl.events)).primitives
+        arms = {n: replace(a, position=a.position * factor) for n, a in d.arms.items()}
+        sd = Demonstration(arms, d.metadata, d.labels, d.frames)
+        got = decompose(tpl, sd, detect_events(sd, tpl.events)).primitives
+        for k, p in base.items():
+            assert (got[k].t_start, got[k].t_end) == pytest.approx((p.t_start, p.t_end), abs=1e-9), k

@@ -172,3 +172,13 @@ def test_overrides_round_trip_through_toml():
 
     with pytest.raises(TemplateError, match="tasklets are"):
         template_with(tpl, {"nope.min_duration_s": 1.0})
+
+
+def test_relative_speed_thresholds_follow_the_arm():
+    arm = _arm("left", [])
+    cfg = EventConfig(pause_speed_m_s=0.001, speed_reference_m_s=0.002)
+    from skilltransfer.scaffolding import filtered_speed
+
+    med = float(np.median(filtered_speed(arm, cfg.speed_sigma_s)))
+    assert cfg.for_arm(arm).pause_speed_m_s == pytest.approx(0.001 * med / 0.002)
+    assert EventConfig().for_arm(arm) == EventConfig()  # absolute by default

@@ -225,7 +225,7 @@ def decompose(template: TaskTemplate, demo: Demonstration, events: Sequence[Even
                         f"t={t1:.2f} s (events there: {_summary(by_arm[sm.arm or spec.arm], t0)})")
         trimmed = 0.0
         if trim_rest and not spec.follows and start_ev is None:
-            t0_new = _trim_rest(arm, t0, t1, cfg.pause_speed_m_s, cfg.speed_sigma_s)
+            t0_new = _trim_rest(arm, t0, t1, cfg.for_arm(arm).pause_speed_m_s, cfg.speed_sigma_s)
             trimmed, t0 = t0_new - t0, t0_new
         if t1 - t0 < spec.min_duration_s:
             raise DemonstrationRejected(

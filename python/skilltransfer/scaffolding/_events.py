@@ -24,7 +24,7 @@ stay closed (open). They are emitted on every such arm, so a tasklet of either h
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -158,6 +158,11 @@ class EventConfig:
     gripper_min_s : float
         Hysteresis in time: a gripper state (open or closed) that lasts less than this [s] is a
         flicker of the angle and is merged into its neighbours (0 keeps every change).
+    speed_reference_m_s : float
+        0 (default): the speed thresholds are absolute. Otherwise they are meant for an arm
+        whose median filtered tip speed is this [m/s] and are scaled by each arm's own median
+        speed over this value, so that a recording made at another master-slave motion scaling
+        (all speeds times a factor) gives the same events.
     """
 
     speed_sigma_s: float = 0.05
@@ -171,6 +176,7 @@ class EventConfig:
     force_onset_fraction: float = 0.25
     force_min_duration_s: float = 0.1
     gripper_min_s: float = 0.0
+    speed_reference_m_s: float = 0.0
 
     def __post_init__(self) -> None:
         for k in ("speed_sigma_s", "cluster_min_peak_speed_m_s", "pause_speed_m_s",
@@ -182,6 +188,19 @@ class EventConfig:
                 raise InvalidInputError(f"EventConfig.{k}: must be in (0, 1), got {v!r}")
         check_positive(self.force_min_duration_s, "EventConfig.force_min_duration_s", allow_zero=True)
         check_positive(self.gripper_min_s, "EventConfig.gripper_min_s", allow_zero=True)
+        check_positive(self.speed_reference_m_s, "EventConfig.speed_reference_m_s", allow_zero=True)
+
+    def for_arm(self, arm: ArmRecording) -> EventConfig:
+        """The thresholds for ``arm``: speed thresholds scaled by its median speed when
+        ``speed_reference_m_s`` is set (see above), else ``self``."""
+        if self.speed_reference_m_s <= 0 or arm.n_samples < 3:
+            return self
+        med = float(np.median(filtered_speed(arm, self.speed_sigma_s)))
+        if not med > 0:
+            return self
+        k = med / self.speed_reference_m_s
+        return replace(self, speed_reference_m_s=0.0, pause_speed_m_s=self.pause_speed_m_s * k,
+                       cluster_min_peak_speed_m_s=self.cluster_min_peak_speed_m_s * k)
 
     @classmethod
     def from_mapping(cls, values: Mapping[str, Any]) -> EventConfig:
@@ -440,7 +459,7 @@ DEMO_DETECTORS: dict[str, tuple[Callable[[Demonstration, EventConfig], list[Even
 
 def detect_arm_events(arm: ArmRecording, config: EventConfig | None = None) -> list[Event]:
     """All events of one arm, sorted by time."""
-    cfg = config or EventConfig()
+    cfg = (config or EventConfig()).for_arm(arm)
     out: list[Event] = []
     for fn, _ in DETECTORS.values():
         out.extend(fn(arm, cfg))
