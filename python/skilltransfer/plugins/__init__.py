@@ -24,11 +24,14 @@ from .kinds import KINDS, plugin_kind
 from .recognizer import Classification, Recognizer
 from .registry import PluginFailure, Registry, get, get_registry, missing_methods, names
 from .segmenter import Segment, Segmenter
-from .tasklet import Tasklet
+from .tasklet import Conditions, FeatureOutlier, Tasklet, ViaPoint
 
 __all__ = [
     "KINDS",
     "Classification",
+    "Conditions",
+    "FeatureOutlier",
+    "ViaPoint",
     "GuidanceLaw",
     "PluginFailure",
     "Recognizer",
