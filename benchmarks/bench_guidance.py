@@ -68,13 +68,21 @@ def tick_percentiles(n: int = 20_000) -> dict[str, float]:
 
     rec, t, left, right = _tick_setup()
     dts = np.empty(n)
+    cpu = np.empty(n)
     clock = time.perf_counter
+    tclock = time.thread_time
     for i in range(n):
         pos = {"left": left[i], "right": right[i]}
+        c0 = tclock()
         t0 = clock()
         rec.step(t[i], pos)
         dts[i] = clock() - t0
+        cpu[i] = tclock() - c0
+    # Wall time includes pre-emption by other processes on a shared machine; the thread's CPU
+    # time does not (it is what the tick costs a real-time thread that owns its core).
     return {"p50_us": float(np.percentile(dts, 50) * 1e6), "p99_us": float(np.percentile(dts, 99) * 1e6),
+            "cpu_p50_us": float(np.percentile(cpu, 50) * 1e6),
+            "cpu_p99_us": float(np.percentile(cpu, 99) * 1e6),
             "max_us": float(dts.max() * 1e6), "ticks": n}
 
 
