@@ -355,3 +355,29 @@ def guidance_ticks_saturate_and_reject_bad_input(cls: type, name: str) -> None:
     raises_clean(lambda: SetpointSet(np.zeros((0, 3))), "an empty setpoint set")
     raises_clean(lambda: law.force(np.full(3, np.nan), sp), "a NaN position")
     raises_clean(lambda: law.force(np.zeros((4, 2)), sp), "2-D positions")
+
+
+@contract("recognizers")
+def recognizer_learns_classifies_and_stores(cls: type, name: str) -> None:
+    import tempfile
+
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS, demonstrate
+    from skilltransfer.plugins import Classification, Recognizer
+
+    assert issubclass(cls, Recognizer) and cls.name == name
+    assert (cls.__doc__ or "").strip()
+    raises_clean(lambda: cls().classify(demonstrate(STUDY_TASKS["peg_transfer"],
+                                                    rng=np.random.default_rng(0))), "an empty library")
+    rng = np.random.default_rng(3)
+    rec = cls()
+    for task in ("needle_passing", "peg_transfer"):
+        assert rec.fit(task, [demonstrate(STUDY_TASKS[task], rng=rng) for _ in range(4)]) is rec
+    assert sorted(rec.task_names) == ["needle_passing", "peg_transfer"]
+    trial = demonstrate(STUDY_TASKS["peg_transfer"], rng=rng)
+    res = rec.classify(trial)
+    assert isinstance(res, Classification) and res.task == "peg_transfer"
+    assert set(res.loglik) == {"needle_passing", "peg_transfer"}
+    with tempfile.TemporaryDirectory() as d:
+        rec.save(f"{d}/lib")
+        back = cls.load(f"{d}/lib")
+        assert back.classify(trial).loglik == res.loglik

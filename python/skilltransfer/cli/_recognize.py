@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--out", type=pathlib.Path, required=True, help="library path (LIB -> LIB.json + its NPZ)")
     t.add_argument("--recognizer", default="chmm", help="recognizer plugin (default chmm)")
     t.add_argument("--structure", default="auto", choices=("auto", "ordered", "clustered"))
-    t.add_argument("--frame", default="relative", choices=("absolute", "relative"))
+    t.add_argument("--frame", default="trial", choices=("absolute", "relative", "trial"),
+                   help="segment positions: as recorded, relative to the segment start, or relative to the arm's first position (default)")
     t.add_argument("--arms", nargs="+", default=None, help="arms to encode (default: all)")
     t.set_defaults(func=train)
     c = sp.add_parser("classify", help="classify a recording against a task library")

@@ -28,9 +28,10 @@ __all__ = ["PrimitiveModel", "TaskModel", "TaskLibrary", "TaskLibraryError",
 
 LIBRARY_FORMAT = "skilltransfer.task_library"
 LIBRARY_VERSION = 1
-#: How segment positions are expressed: as recorded (the paper: one fixed workcell) or relative
-#: to the segment's first point (recordings from setups that differ by a translation).
-FRAMES = ("absolute", "relative")
+#: How segment positions are expressed: as recorded (the paper: one fixed workcell), relative
+#: to the segment's first point, or relative to the arm's first position in the recording
+#: ("trial": keeps the task's layout, removes a set-up translation).
+FRAMES = ("absolute", "relative", "trial")
 
 
 class TaskLibraryError(DataFormatError):

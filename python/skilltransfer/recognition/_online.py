@@ -141,6 +141,7 @@ class TaskRecognizer:
         if len(frames) > 1:
             raise InvalidInputError(f"library: tasks mix frames {sorted(frames)}; use one frame")
         self._relative = frames == {"relative"}
+        self._trial = frames == {"trial"}  # positions relative to each arm's first sample
         self.radius_m = min(radii)
         self._setpoint_sets: dict[tuple[str, int], object] = {}
         self.reset()
@@ -164,6 +165,7 @@ class TaskRecognizer:
         self._n: dict[str, int] = {}
         self._progress = 0.0
         self._t = 0.0
+        self._origin: dict[str, np.ndarray] = {}
         self._laws: dict[str, object] = {}  # one stateful law per arm (copies of ``guidance``)
         self._law_set: dict[str, object] = {}
 
@@ -202,6 +204,8 @@ class TaskRecognizer:
         for arm, x in positions.items():
             self._arm(arm)
             x = np.asarray(x, dtype=float)
+            if self._trial:
+                x = x - self._origin.setdefault(arm, x.copy())
             self._n[arm] += 1
             for ev in self._seg[arm].push(t_s, x):
                 self._on_segment(arm, ev)

@@ -65,17 +65,22 @@ def default_segmenter(min_speed_m_s: float = 0.01, min_path_length_m: float = 0.
                min_samples=4, smoothing_samples=smoothing_samples)
 
 
-def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] | None = None
-                      ) -> list[MovementSegment]:
-    """Velocity segments of every arm of ``demo``, sorted by start time."""
+def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] | None = None,
+                      *, frame: str = "absolute") -> list[MovementSegment]:
+    """Velocity segments of every arm of ``demo``, sorted by start time.
+
+    With ``frame="trial"`` the points are relative to the arm's first recorded position.
+    """
     seg = segmenter if segmenter is not None else default_segmenter()
     names = list(arms) if arms is not None else demo.arm_names
     out: list[MovementSegment] = []
     for arm in names:
         rec: ArmRecording = demo[arm]
         for s in seg.segment(rec):
-            out.append(MovementSegment(arm, s.start, s.stop, s.t_start, s.t_end,
-                                       np.asarray(rec.position[s.start:s.stop], float)))
+            pts = np.asarray(rec.position[s.start:s.stop], float)
+            if frame == "trial":
+                pts = pts - rec.position[0]
+            out.append(MovementSegment(arm, s.start, s.stop, s.t_start, s.t_end, pts))
     out.sort(key=lambda m: (m.t_start, m.arm))
     return out
 
@@ -172,7 +177,7 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
     if not demonstrations:
         raise InvalidInputError("demonstrations: need at least one")
     names = list(arms) if arms is not None else list(demonstrations[0].arm_names)
-    segs = [movement_segments(d, segmenter, names) for d in demonstrations]
+    segs = [movement_segments(d, segmenter, names, frame=frame) for d in demonstrations]
     demo_names = [str(d.metadata.get("trial", d.metadata.get("name", f"demo{i}")))
                   for i, d in enumerate(demonstrations)]
     if structure == "ordered":

@@ -36,9 +36,10 @@ class ChmmRecognizer(Recognizer):
     structure : {"auto", "ordered", "clustered"}
         ``auto``: ordered when every demonstration has the same sequence of arm movements,
         clustered otherwise.
-    frame : {"absolute", "relative"}
-        Segment positions as recorded, or relative to each segment's first point (recordings
-        from setups that differ by a translation, e.g. JIGSAWS).
+    frame : {"trial", "relative", "absolute"}
+        Segment positions relative to the arm's first position in the recording (default:
+        keeps the task's layout, removes the set-up translation between sessions, e.g.
+        JIGSAWS), relative to each segment's first point, or as recorded.
     n_states, n_points, n_clusters : int
         States per primitive, resampled points per movement, primitive types per arm
         (clustered).
@@ -55,7 +56,7 @@ class ChmmRecognizer(Recognizer):
 
     name = "chmm"
 
-    def __init__(self, structure: str = "auto", frame: str = "relative", n_states: int = 3,
+    def __init__(self, structure: str = "auto", frame: str = "trial", n_states: int = 3,
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
                  evidence_margin: float = 20.0, threshold_margin: float = 10.0,
@@ -106,7 +107,8 @@ class ChmmRecognizer(Recognizer):
         total = {name: 0.0 for name in self.library_.names}
         arms = self.arms or [a for a in demonstration.arm_names
                              if any(a in t.arms for t in self.library_)]
-        for m in movement_segments(demonstration, self._segmenter(), arms):
+        frame = next(iter(self.library_)).frame
+        for m in movement_segments(demonstration, self._segmenter(), arms, frame=frame):
             scores = score_segment(self.library_, m.arm, m.points, first_only=False)
             for name in total:
                 # A task with no primitive for this arm cannot explain the movement.
