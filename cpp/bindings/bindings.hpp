@@ -7,4 +7,5 @@ void bind_errors(pybind11::module_& m);
 void bind_kinematics(pybind11::module_& m);
 void bind_fluid(pybind11::module_& m);
 void bind_trocar(pybind11::module_& m);
+void bind_hexa(pybind11::module_& kin);
 }  // namespace skilltransfer::bindings

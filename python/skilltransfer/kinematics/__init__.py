@@ -12,5 +12,7 @@ Examples
 from __future__ import annotations
 
 from .._core.kinematics import DHChain, DHConvention, DHRow, JointType
+from .hexa import Hexa, HexaGeometry, HexaNotConvergedError, HexaSolution, HexaUnreachableError
 
-__all__ = ["DHChain", "DHConvention", "DHRow", "JointType"]
+__all__ = ["DHChain", "DHConvention", "DHRow", "JointType",
+           "Hexa", "HexaGeometry", "HexaNotConvergedError", "HexaSolution", "HexaUnreachableError"]
