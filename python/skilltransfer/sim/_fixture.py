@@ -24,8 +24,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .._core.trocar import Trocar, TrocarStatus
-from .._validation import check_array, check_points, check_positive, check_time
+from ..kinematics import Trocar, TrocarStatus
+from ..validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
 from ._layout import INSTRUMENT, InstrumentGeometry
 from ._zones import ClearanceMonitor, ForbiddenZone
