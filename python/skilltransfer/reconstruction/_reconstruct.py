@@ -1,0 +1,193 @@
+"""Multiple-model task reconstruction of peg-in-hole with crank turning (HEXA paper, Section IV-A).
+
+From the raw demonstration (Fig. 2) to the analytic robot task (Fig. 1(d)):
+1. raw data synchronisation (eq. 6); 2. fragmentation into constrained and free motion (eq. 7);
+3. the insertion frame (eqs. 8-10) and the type of constrained motion per window (eqs. 11-14);
+4. optimum geometries: line (eqs. 3-5), crank circle and its normal (eq. 15); 5. the cranking
+section replaced by the circle (eqs. 18-22) in the worktable frame (eqs. 16-17); 6. irregular
+data (back-and-forth cranking, chamfer jerks, wiggling, curved free motion) deleted and the gaps
+closed by analytic segments with p, ṗ, p̈ continuity (eqs. 23-26).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..demonstration import Demonstration
+from ..errors import InvalidInputError
+from ._circle import Circle, circle_angles, fit_circle
+from ._deviation import LATERAL, classify_constrained_motion
+from ._frames import InsertionFrame, frame_from_normal, insertion_frame, to_worktable
+from ._pca import fit_plane
+from ._task import ArcSegment, HoldSegment, LineSegment, ReconstructedTask, TwistOscillation
+
+__all__ = ["DemonstrationModel", "Worktable", "analyse_demonstration", "build_task", "demo_to_worktable",
+           "teach_worktable"]
+
+
+@dataclass(frozen=True)
+class DemonstrationModel:
+    """What the human demonstration model (HDM) extracts, in the demonstration's own frame."""
+
+    c1: int
+    c2: int
+    cs: int
+    ce: int
+    t: np.ndarray = field(repr=False)
+    position: np.ndarray = field(repr=False)
+    force: np.ndarray = field(repr=False)
+    frame: InsertionFrame
+    circle: Circle
+    x_o: np.ndarray
+    sweep_rad: float
+    reversals: int
+    depth_m: float
+    window_labels: list = field(repr=False)
+
+
+@dataclass(frozen=True)
+class Worktable:
+    """What the direct teaching model (DTM) gives in the robot frame: the crank circle."""
+
+    circle: Circle
+    x_o: np.ndarray        # the hole at the crank's current angle (first touch)
+    up: np.ndarray
+
+
+def _segmenter(min_force_n: float):
+    from ..plugins import get
+
+    return get("segmenters", "force_threshold")(min_force_n=min_force_n)
+
+
+def analyse_demonstration(demo: Demonstration, arm: str = "hand", min_force_n: float = 0.8,
+                          window: int = 10, chamfer_m: float = 0.002) -> DemonstrationModel:
+    """Steps 1-4: synchronise, segment, insertion frame, window test and circle fit.
+
+    Parameters
+    ----------
+    demo : Demonstration
+        Raw demonstration; ``demo[arm]`` needs a force stream.
+    min_force_n : float
+        F_min of eq. (7) [N].
+    window : int
+        Samples per window of eqs. (11)-(14) (l + 1).
+    chamfer_m : float
+        D_CH: the insertion frame uses depths between D_CH and the maximum depth (eq. 10).
+
+    Raises
+    ------
+    InvalidInputError
+        No contact, or no cranking (lateral) window found; the message says which step failed.
+    """
+    rec = demo[arm]
+    synced = rec.synchronised("pose")                                   # eq. (6)
+    segs = [s for s in _segmenter(min_force_n).segment(rec) if s.label == "constrained"]   # eq. (7)
+    if not segs:
+        raise InvalidInputError(f"demo[{arm!r}].force: never reaches {min_force_n} N; no contact found")
+    c1, c2 = segs[0].start, segs[-1].stop
+    X = synced.position
+    C = X[c1:c2]
+    # The crank plane normal (eq. 15) of the constrained section is the first guess of "up"
+    # (the hole axis is normal to the worktable); orient it out of the hole.
+    _, up = fit_plane(C)
+    if np.dot(X[c1] - C.mean(axis=0), up) < 0:
+        up = -up
+    depth = (X[c1] - C) @ up
+    D = float(depth.max())                              # D + D_CH ~ p_zc1 - min(p_z)
+    i_low = c1 + int(np.argmax(depth))
+    frame = insertion_frame(X[c1:i_low + 1], X[c1], chamfer_m, D + 1e-9, up)   # eqs. (8)-(10)
+    tx = frame.to_task(C)
+    s_ref = max(3.0 * frame.sigma_v, 5e-4)
+    W = window * s_ref**2
+    labels = classify_constrained_motion(tx, window, W, W)              # eqs. (11)-(14)
+    lateral = [k for k, lab in enumerate(labels) if lab == LATERAL]
+    if not lateral:
+        raise InvalidInputError(f"demo[{arm!r}]: no constrained lateral (cranking) motion found by eq. (13)")
+    cs, ce = c1 + lateral[0] * window, c1 + (lateral[-1] + 1) * window
+    circle = fit_circle(X[cs:ce], up=up)
+    x_o = X[cs]
+    theta, _ = circle_angles(X[cs:ce], circle, x_o)                    # eqs. (18)-(21)
+    reversals = int(np.sum(np.diff(np.sign(np.diff(theta))) != 0))
+    return DemonstrationModel(c1, c2, cs, ce, synced.time, X, synced.force, frame, circle, x_o,
+                              float(theta[-1] - theta[0]), reversals, D, labels)
+
+
+def teach_worktable(dtm: Demonstration, arm: str = "hexa") -> Worktable:
+    """Direct teaching model: the crank circle from the robot's touch points (Section III-D).
+
+    The positions were computed from the crank angles by forward kinematics (eqs. 1-2); a plane
+    (eq. 15) and circle fit calibrates the worktable in the robot base frame.
+    """
+    rec = dtm[arm]
+    if rec.n_samples < 3:
+        raise InvalidInputError(f"dtm[{arm!r}].position: need at least 3 touch points, got {rec.n_samples}")
+    circle = fit_circle(rec.position, up=np.array([0.0, 0.0, 1.0]))
+    return Worktable(circle, rec.position[0].copy(), circle.normal.copy())
+
+
+def demo_to_worktable(model: DemonstrationModel, table: Worktable, points: np.ndarray) -> np.ndarray:
+    """Eqs. (16)-(17): demonstration positions into the robot worktable frame, aligning the
+    demonstration's crank circle (centre, normal, hole direction) with the taught one."""
+    cd, ct = model.circle, table.circle
+    R_d = frame_from_normal(cd.normal, model.x_o - cd.centre)
+    R_wt = frame_from_normal(ct.normal, table.x_o - ct.centre)
+    return to_worktable(points, R_d, R_wt, ct.centre, centre_demo=cd.centre)
+
+
+def build_task(model: DemonstrationModel, table: Worktable, *, approach_height_m: float = 0.006,
+               datum: np.ndarray | None = None, twist: TwistOscillation | None = None,
+               times: tuple[float, ...] = (0.2, 1.0, 2.0, 4.0, 5.0, 6.0)) -> ReconstructedTask:
+    """Steps 5-6: the analytic task in the robot frame (Fig. 1(d)).
+
+    Segments: hold at the datum; free approach (line, eq. 23) to ``approach_height_m`` above the
+    hole (the control-mode switching distance, a heuristic parameter); insertion along the hole
+    axis to the demonstrated depth (eqs. 23/25); cranking on the taught circle by the
+    demonstrated net sweep (eqs. 22, 24; the back-and-forth is deleted); extraction along the
+    axis (eq. 26, the same function as the insertion, reversed); retreat to the datum. Every
+    segment starts and ends at rest with zero acceleration, so p, ṗ, p̈ are continuous.
+    """
+    if len(times) != 6 or np.any(np.diff(times) <= 0):
+        raise InvalidInputError(f"times: need 6 increasing segment boundaries, got {times}")
+    c = table.circle
+    n = c.normal
+    u = table.x_o - c.centre
+    u = u - np.dot(u, n) * n
+    u /= np.linalg.norm(u)
+    hole0 = c.centre + c.radius * u
+    above0 = hole0 + approach_height_m * n
+    datum = above0 + 0.04 * n if datum is None else np.asarray(datum, dtype=float)
+    ins_len = approach_height_m + model.depth_m
+    bottom0 = above0 - ins_len * n
+    th1 = model.sweep_rad
+    bottom1 = c.point(u, np.array([th1]))[0] - model.depth_m * n
+    above1 = bottom1 + ins_len * n
+    t0, t1, t2, t3, t4, t5 = times
+    T = lambda v: tuple(float(e) for e in v)  # noqa: E731
+
+    def line(ta, tb, a, b, label):
+        d = b - a
+        L = float(np.linalg.norm(d))
+        return LineSegment(ta, tb, T(a), T(d / L if L > 0 else n), L, label)
+
+    centre_low = c.centre - model.depth_m * n
+    segs = [
+        HoldSegment(0.0, t0, T(datum), "start"),
+        line(t0, t1, datum, above0, "approach"),
+        LineSegment(t1, t2, T(above0), T(-n), ins_len, "insertion"),
+        ArcSegment(t2, t3, T(centre_low), c.radius, T(n), T(u), 0.0, th1, "cranking"),
+        LineSegment(t3, t4, T(bottom1), T(n), ins_len, "extraction"),
+        line(t4, t5, above1, datum, "retreat"),
+    ]
+    features = {
+        "crank_centre_m": list(map(float, c.centre)), "crank_radius_m": float(c.radius),
+        "crank_normal": list(map(float, n)), "insertion_depth_m": float(model.depth_m),
+        "sweep_rad": float(th1), "sigma_v_m": float(model.frame.sigma_v),
+        "approach_height_m": float(approach_height_m),
+        "demonstration": {"c1": model.c1, "c2": model.c2, "cs": model.cs, "ce": model.ce,
+                          "reversals_deleted": model.reversals},
+    }
+    twists = [] if twist is None else [twist]
+    return ReconstructedTask(segs, twists, T(n), features)
