@@ -17,3 +17,19 @@ def test_segment_and_guide(tmp_path):
     # Guidance pulls the tool from 5 mm off the path to within 1 mm.
     assert 0.004 < result["initial_error_m"] <= 0.0051
     assert result["final_error_m"] < 0.001
+
+
+def test_hexa_peg_in_hole(tmp_path):
+    out = subprocess.run([sys.executable, str(EXAMPLES / "hexa_peg_in_hole.py"), "--out", str(tmp_path),
+                          "--trials", "3"], capture_output=True, text=True, check=True)
+    result = json.loads(out.stdout.strip().splitlines()[-1])
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert result["trials"] == report["trials"] == 3
+    for key in ("without_twist", "with_twist"):
+        assert set(report[key]) >= {"success_rate", "peak_force_N", "mean_force_N", "peak_torque_Nm"}
+    assert report["with_twist"]["success_rate"] == 1.0
+    rec = report["reconstruction"]
+    assert rec["circle_radius_error_m"] < 1e-3 and rec["circle_centre_error_m"] < 1e-3
+    assert rec["axis_angle_error_deg"] < 1.0
+    for png in ("demonstration.png", "paths.png", "forces.png"):
+        assert (tmp_path / png).stat().st_size > 10_000

@@ -18,9 +18,9 @@ import numpy as np
 from ..demonstration import Demonstration
 from ..errors import InvalidInputError
 from ._circle import Circle, circle_angles, fit_circle
-from ._deviation import LATERAL, classify_constrained_motion
+from ._deviation import LATERAL, VERTICAL, classify_constrained_motion
 from ._frames import InsertionFrame, frame_from_normal, insertion_frame, to_worktable
-from ._pca import fit_plane
+from ._pca import fit_line
 from ._task import ArcSegment, HoldSegment, LineSegment, ReconstructedTask, TwistOscillation
 
 __all__ = ["DemonstrationModel", "Worktable", "analyse_demonstration", "build_task", "demo_to_worktable",
@@ -56,6 +56,23 @@ class Worktable:
     up: np.ndarray
 
 
+def _reversals(theta: np.ndarray, hysteresis_rad: float) -> int:
+    """Direction changes of an angle profile, ignoring wobbles smaller than the hysteresis."""
+    count, direction, hi, lo = 0, 0, theta[0], theta[0]
+    for v in theta[1:]:
+        if direction >= 0:
+            hi = max(hi, v)
+        if direction <= 0:
+            lo = min(lo, v)
+        if direction >= 0 and v < hi - hysteresis_rad:
+            count += direction > 0
+            direction, lo = -1, v
+        elif direction <= 0 and v > lo + hysteresis_rad:
+            count += direction < 0
+            direction, hi = 1, v
+    return int(count)
+
+
 def _segmenter(min_force_n: float):
     from ..plugins import get
 
@@ -63,7 +80,8 @@ def _segmenter(min_force_n: float):
 
 
 def analyse_demonstration(demo: Demonstration, arm: str = "hand", min_force_n: float = 0.8,
-                          window: int = 10, chamfer_m: float = 0.002) -> DemonstrationModel:
+                          window: int = 10, chamfer_m: float = 0.002,
+                          axis_window_s: float = 0.6, insert_window_s: float = 1.2) -> DemonstrationModel:
     """Steps 1-4: synchronise, segment, insertion frame, window test and circle fit.
 
     Parameters
@@ -76,6 +94,11 @@ def analyse_demonstration(demo: Demonstration, arm: str = "hand", min_force_n: f
         Samples per window of eqs. (11)-(14) (l + 1).
     chamfer_m : float
         D_CH: the insertion frame uses depths between D_CH and the maximum depth (eq. 10).
+    axis_window_s : float
+        Length of the first contact interval whose PCA line gives the first estimate of the
+        hole axis [s].
+    insert_window_s : float
+        Interval after contact that bounds the insertion depth (the rigid-hole bound) [s].
 
     Raises
     ------
@@ -90,29 +113,47 @@ def analyse_demonstration(demo: Demonstration, arm: str = "hand", min_force_n: f
     c1, c2 = segs[0].start, segs[-1].stop
     X = synced.position
     C = X[c1:c2]
-    # The crank plane normal (eq. 15) of the constrained section is the first guess of "up"
-    # (the hole axis is normal to the worktable); orient it out of the hole.
-    _, up = fit_plane(C)
-    if np.dot(X[c1] - C.mean(axis=0), up) < 0:
+    # The hole axis: the PCA line (eqs. 3-5) of the first ``axis_window_s`` of contact (the
+    # insertion), oriented out of the hole (towards the contact point).
+    rate = 1.0 / float(np.median(np.diff(synced.time)))
+    k_ax = min(c2, c1 + max(3, int(round(axis_window_s * rate))))
+    x_mid, up = fit_line(X[c1:k_ax])
+    if np.dot(X[c1] - X[k_ax - 1], up) < 0:
         up = -up
-    depth = (X[c1] - C) @ up
-    D = float(depth.max())                              # D + D_CH ~ p_zc1 - min(p_z)
-    i_low = c1 + int(np.argmax(depth))
-    frame = insertion_frame(X[c1:i_low + 1], X[c1], chamfer_m, D + 1e-9, up)   # eqs. (8)-(10)
+    # Insertion depth bound from the first ``insert_window_s`` of contact (the rigid-hole bound
+    # of Section III-E-3), then the insertion frame from the points below the chamfer.
+    k_in = min(c2, c1 + max(3, int(round(insert_window_s * rate))))
+    d_in = (X[c1] - X[c1:k_in]) @ up
+    i_low = c1 + int(np.flatnonzero(d_in >= 0.95 * d_in.max())[0])
+    frame = insertion_frame(X[c1:i_low + 1], X[c1], chamfer_m, float(d_in.max()) + 1e-9, up)  # eqs. (8)-(10)
+    up = frame.R[:, 2]
+    D = float(((X[c1] - X[c1:k_in]) @ up).max())        # D + D_CH ~ p_zc1 - min(p_z)
     tx = frame.to_task(C)
     s_ref = max(3.0 * frame.sigma_v, 5e-4)
     W = window * s_ref**2
     labels = classify_constrained_motion(tx, window, W, W)              # eqs. (11)-(14)
-    lateral = [k for k, lab in enumerate(labels) if lab == LATERAL]
-    if not lateral:
+    # Cranking: the lateral windows (eq. 13) between the insertion and the extraction (the first
+    # and last vertical windows, eq. 14); lateral windows during the chamfer crossing (wiggling)
+    # are not cranking, and static windows inside (crank reversals) are kept.
+    vert = [k for k, lab in enumerate(labels) if lab == VERTICAL]
+    lo = vert[0] if vert else -1
+    hi = vert[-1] if len(vert) > 1 else len(labels)
+    while lo + 1 < len(labels) and labels[lo + 1] == VERTICAL:
+        lo += 1
+    lateral = [k for k, lab in enumerate(labels) if lab == LATERAL and lo < k < hi]
+    if len(lateral) < 2:
         raise InvalidInputError(f"demo[{arm!r}]: no constrained lateral (cranking) motion found by eq. (13)")
     cs, ce = c1 + lateral[0] * window, c1 + (lateral[-1] + 1) * window
     circle = fit_circle(X[cs:ce], up=up)
-    x_o = X[cs]
-    theta, _ = circle_angles(X[cs:ce], circle, x_o)                    # eqs. (18)-(21)
-    reversals = int(np.sum(np.diff(np.sign(np.diff(theta))) != 0))
+    # Net sweep from the end of the insertion to the start of the extraction (eqs. 18-21, summed
+    # through the back-and-forth), and the number of reversals that the reconstruction deletes.
+    i0 = c1 + (lo + 1) * window if lo >= 0 else cs
+    i1 = c1 + hi * window if hi < len(labels) else ce
+    x_o = X[i0]
+    theta, _ = circle_angles(X[i0:i1 + 1], circle, x_o)
+    reversals = _reversals(theta, hysteresis_rad=0.05)
     return DemonstrationModel(c1, c2, cs, ce, synced.time, X, synced.force, frame, circle, x_o,
-                              float(theta[-1] - theta[0]), reversals, D, labels)
+                              float(theta[-1]), reversals, D, labels)
 
 
 def teach_worktable(dtm: Demonstration, arm: str = "hexa") -> Worktable:
