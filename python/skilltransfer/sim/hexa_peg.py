@@ -60,13 +60,13 @@ class PegCrankWorld:
     stribeck_velocity: float = 0.030
     slip_velocity_eps: float = 0.002
     # Robot compliance (stiffness control) and dynamics
-    stiffness: tuple[float, float, float, float] = (3000.0, 3000.0, 4000.0, 8.0)   # N/m, N m/rad
-    damping: tuple[float, float, float, float] = (120.0, 120.0, 100.0, 0.25)
+    stiffness: tuple[float, float, float, float] = (800.0, 800.0, 12000.0, 8.0)   # N/m, N m/rad
+    damping: tuple[float, float, float, float] = (120.0, 120.0, 200.0, 0.25)
     mass: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 0.004)             # kg, kg m^2
     # Motor stick-slip (per motor, joint space) [N m], speeds [rad/s]
-    motor_static_nm: float = 0.20
+    motor_static_nm: float = 0.22
     motor_kinetic_nm: float = 0.05
-    motor_stribeck_rad_s: float = 0.03
+    motor_stribeck_rad_s: float = 0.3
     motor_eps_rad_s: float = 0.004
     # Crank bearing
     crank_inertia: float = 2e-4
@@ -167,7 +167,9 @@ class HexaPegSimulator:
         Returns
         -------
         InsertionResult
-            Success: reached ``target_depth_m - 1 mm`` and never exceeded ``force_limit_n``.
+            Success: reached ``target_depth_m - 1 mm`` and never exceeded ``force_limit_n``. A
+            trial that exceeds the limit is stopped (the command is held where the robot is),
+            as a robot would halt on its safe-working limit.
         """
         w = self.world
         t = np.asarray(t, dtype=float)
@@ -200,6 +202,7 @@ class HexaPegSimulator:
         rec_t, rec_f, rec_m, rec_x, rec_a = [], [], [], [], []
         peak = np.zeros(n)
         aborted = np.zeros(n, dtype=bool)
+        hold = np.zeros((n, 4))
         up = np.array([0.0, 0.0, 1.0])
         for k in range(len(ts)):
             h = centre + w.crank_radius * np.column_stack([np.cos(a), np.sin(a)]) + offset - (expected - expected)
@@ -245,7 +248,10 @@ class HexaPegSimulator:
             tau = -np.sign(thd) * _stribeck(np.abs(thd), w.motor_static_nm, w.motor_kinetic_nm,
                                              w.motor_stribeck_rad_s, w.motor_eps_rad_s)
             Wm = tau @ self._Jinv4                       # (n, 4): J^-T tau restricted to x, y, z, wz
-            ctrl = K * (X[k] - q) + D * (V[k] - qd)
+            # A trial whose force exceeded the limit stops: the controller holds the command there.
+            x_ref = np.where(aborted[:, None], hold, X[k])
+            v_ref = np.where(aborted[:, None], 0.0, V[k])
+            ctrl = K * (x_ref - q) + D * (v_ref - qd)
             acc = (ctrl + np.column_stack([F, Mz]) + Wm) / M
             # Crank: tangential push of the peg on the hole, bearing stick-slip.
             tc = np.column_stack([-np.sin(a), np.cos(a)])
@@ -259,7 +265,10 @@ class HexaPegSimulator:
             a = a + w.dt_s * ad
             fmag = np.linalg.norm(F, axis=1)
             peak = np.maximum(peak, fmag)
-            aborted |= fmag > w.force_limit_n
+            newly = (fmag > w.force_limit_n) & ~aborted
+            if newly.any():
+                hold[newly] = q[newly]
+                aborted |= newly
             if k % stride == 0:
                 rec_t.append(ts[k])
                 rec_f.append(F.copy())
