@@ -18,6 +18,9 @@ from skilltransfer.validation import check_positive
 class ForceThresholdSegmenter(Segmenter):
     """Free / constrained / free segments from the contact force magnitude.
 
+    Without a force stream the recording is one free segment over the span where it moves
+    (none if it rests).
+
     Parameters
     ----------
     min_force_n : float
@@ -32,6 +35,9 @@ class ForceThresholdSegmenter(Segmenter):
     """
 
     name = "force_threshold"
+    #: Without a force stream nothing is known about contact: the span in which the arm moves
+    #: faster than this [m/s] is one "free" segment, and a recording at rest has none.
+    moving_speed_m_s = 1e-3
 
     def __init__(self, min_force_n: float = 0.5, mode: str = "span", min_samples: int = 3) -> None:
         self.min_force_n = check_positive(min_force_n, "min_force_n")
@@ -42,9 +48,17 @@ class ForceThresholdSegmenter(Segmenter):
             raise InvalidInputError(f"min_samples: must be >= 1, got {min_samples!r}")
         self.min_samples = int(min_samples)
 
+    def _without_force(self, arm: ArmRecording) -> list[Segment]:
+        moving = np.flatnonzero(arm.speed() > self.moving_speed_m_s)
+        if len(moving) == 0:
+            return []
+        a, b = int(moving[0]), int(moving[-1]) + 1
+        return [Segment(a, b, float(arm.time[a]), float(arm.time[b - 1]), "free", {"force": "absent"})]
+
     def segment(self, arm: ArmRecording) -> list[Segment]:
+        """Free and constrained segments (eq. 7); an arm without force is free wherever it moves."""
         if arm.force is None:
-            raise InvalidInputError(f"arms[{arm.name!r}].force: the force_threshold segmenter needs a force stream")
+            return self._without_force(arm)
         synced = arm.synchronised("pose")                  # eq. (6): force on the pose clock
         mag = np.linalg.norm(synced.force, axis=1)
         on = mag >= self.min_force_n
