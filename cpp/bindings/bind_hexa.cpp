@@ -59,6 +59,14 @@ std::array<double, 6> arr6(const Eigen::Ref<const Eigen::VectorXd>& v, const cha
   return a;
 }
 
+/// One row per leg, (6, 3), from a per-leg vector function.
+template <class F>
+Eigen::Matrix<double, 6, 3, Eigen::RowMajor> leg_rows(F&& f) {
+  Eigen::Matrix<double, 6, 3, Eigen::RowMajor> m;
+  for (int i = 0; i < 6; ++i) m.row(i) = f(i).transpose();
+  return m;
+}
+
 Eigen::VectorXd vec6(const std::array<double, 6>& a) {
   return Eigen::Map<const Eigen::VectorXd>(a.data(), 6);
 }
@@ -154,28 +162,19 @@ void bind_hexa(py::module_& kin) {
       .def(py::init<const HexaGeometry&>(), py::arg("geometry") = std_g)
       .def_property_readonly("geometry", &Hexa::geometry)
       .def_property_readonly("home", &Hexa::home, "Home pose T_base_platform (4, 4).")
-      .def_property_readonly("base_joints",
-                             [](const Hexa& h) {
-                               Eigen::Matrix<double, 6, 3, Eigen::RowMajor> m;
-                               for (int i = 0; i < 6; ++i) m.row(i) = h.base_joint(i).transpose();
-                               return m;
-                             },
-                             "Actuator positions B_i in the base frame, shape (6, 3) [m].")
-      .def_property_readonly("platform_joints",
-                             [](const Hexa& h) {
-                               Eigen::Matrix<double, 6, 3, Eigen::RowMajor> m;
-                               for (int i = 0; i < 6; ++i) m.row(i) = h.platform_joint(i).transpose();
-                               return m;
-                             },
-                             "Platform joints P_i in the platform frame, shape (6, 3) [m].")
+      .def_property_readonly(
+          "base_joints", [](const Hexa& h) { return leg_rows([&](int i) { return h.base_joint(i); }); },
+          "Actuator positions B_i in the base frame, shape (6, 3) [m].")
+      .def_property_readonly(
+          "platform_joints",
+          [](const Hexa& h) { return leg_rows([&](int i) { return h.platform_joint(i); }); },
+          "Platform joints P_i in the platform frame, shape (6, 3) [m].")
       .def(
           "crank_tips",
           [](const Hexa& h, const Eigen::Ref<const Eigen::VectorXd>& theta) {
             if (theta.size() != 6)
               throw InvalidInput("theta must have 6 entries, got " + std::to_string(theta.size()));
-            Eigen::Matrix<double, 6, 3, Eigen::RowMajor> m;
-            for (int i = 0; i < 6; ++i) m.row(i) = h.crank_tip(i, theta[i]).transpose();
-            return m;
+            return leg_rows([&](int i) { return h.crank_tip(i, theta[i]); });
           },
           py::arg("theta"), "Crank tips K_i(theta_i) in the base frame, shape (6, 3) [m].")
       .def("inverse", py::overload_cast<const Eigen::Matrix4d&>(&Hexa::inverse, py::const_),

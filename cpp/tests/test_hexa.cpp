@@ -36,6 +36,13 @@ Eigen::Matrix4d random_pose(std::mt19937& rng, const Hexa& h) {
   return pose(x, Eigen::Vector3d(a * u(rng), a * u(rng), a * u(rng)));
 }
 
+/// Closed-form IK without throwing: false when a leg cannot reach T.
+bool reachable(const Hexa& h, const Eigen::Matrix4d& T, Vector6d& th) {
+  int leg;
+  double slack;
+  return h.inverse(T, th, leg, slack);
+}
+
 }  // namespace
 
 TEST(Hexa, StandardGeometryHomeHasEqualCranks) {
@@ -55,9 +62,7 @@ TEST(Hexa, InverseSatisfiesRodClosure) {
   for (int n = 0; n < 500; ++n) {
     const Eigen::Matrix4d T = random_pose(rng, h);
     Vector6d th;
-    int leg;
-    double slack;
-    if (!h.inverse(T, th, leg, slack)) continue;
+    if (!reachable(h, T, th)) continue;
     for (int i = 0; i < 6; ++i) {
       const Eigen::Vector3d S = T.topLeftCorner<3, 3>() * h.platform_joint(i) + T.topRightCorner<3, 1>();
       EXPECT_NEAR((S - h.crank_tip(i, th[i])).norm(), h.geometry().rod_length, 1e-13);
@@ -105,9 +110,7 @@ TEST(Hexa, ForwardInverseRoundTripOnThousandsOfPoses) {
   for (int n = 0; n < 3000; ++n) {
     const Eigen::Matrix4d T = random_pose(rng, h);
     Vector6d th;
-    int leg;
-    double slack;
-    if (!h.inverse(T, th, leg, slack)) continue;
+    if (!reachable(h, T, th)) continue;
     if (h.conditioning(T).first < 1e-4) continue;
     // Cold start from home, and warm start from a pose 1 mm / 0.5 deg away (a 50 Hz neighbour).
     const HexaSolution cold = h.forward(th, h.home());
@@ -209,9 +212,7 @@ TEST(Hexa, ParallelSingularityFoundByBisectionIsRefused) {
   for (double psi = 0.02; psi < 1.4; psi += 0.02) {
     Eigen::Matrix4d T = pose(h.home().topRightCorner<3, 1>(), Eigen::Vector3d(psi, 0, 0));
     Vector6d th;
-    int leg;
-    double slack;
-    if (!h.inverse(T, th, leg, slack)) break;
+    if (!reachable(h, T, th)) break;
     if ((det_at(psi) > 0) != (d0 > 0)) {
       hi = psi;
       found = true;

@@ -84,3 +84,26 @@ def test_geometry_validation_names_the_field():
 def test_xyz_rpy_round_trip():
     p = np.array([0.01, -0.02, -0.2, 0.1, -0.2, 0.3])
     np.testing.assert_allclose(xyz_rpy_from_pose(pose_from_xyz_rpy(p)), p, atol=1e-14)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+_box = st.floats(-1.0, 1.0, allow_nan=False)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.tuples(_box, _box, _box, _box, _box, _box))
+def test_property_forward_inverts_inverse(u):
+    hexa = Hexa()
+    p = np.r_[hexa.home[:3, 3] + np.array(u[:3]) * [0.04, 0.04, 0.03], np.array(u[3:]) * 0.2]
+    T = pose_from_xyz_rpy(p)
+    try:
+        theta = hexa.inverse(T)
+    except HexaUnreachableError:
+        return
+    if hexa.conditioning(T)[0] < 1e-4:
+        return
+    sol = hexa.forward(theta, seed=hexa.home)
+    assert np.abs(sol.T[:3, 3] - T[:3, 3]).max() < 1e-9
+    assert np.abs(sol.T[:3, :3] - T[:3, :3]).max() < 1e-9
