@@ -6,13 +6,9 @@
 #include <cstdlib>
 #include <cstring>
 #include <sstream>
-#if defined(__SSE2__)
-#include <emmintrin.h>
-#endif
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(SKILLTRANSFER_SOR_SCALAR)
-#include <immintrin.h>
-#define SKILLTRANSFER_SOR_AVX 1  // an AVX variant chosen at run time (the build stays baseline)
-#endif
+
+#include "sor_kernels.hpp"  // the SOR pass; defines SKILLTRANSFER_SOR_AVX on x86-64 GCC/Clang
+
 #if defined(SKILLTRANSFER_SOR_AVX) && defined(__linux__) && defined(__GLIBC__)
 // The branch-free field loops get an AVX clone (auto-vectorised 4-wide; AVX has no FMA, so
 // the arithmetic is the same) picked by the loader on CPUs that have it (needs ifunc: glibc).
@@ -526,149 +522,6 @@ SKILLTRANSFER_AVX_CLONES void MacSolver::compute_rhs(double dt) {
   }
 }
 
-namespace {
-
-// Pointers of one run of a colour's cells in the split layout: P the cells, E their east
-// neighbours (west = E - 1), N/S the cells above/below, R the right-hand side, and the
-// per-cell coefficients (read only by general runs).
-struct SorConst {
-  double cx, cy, inv_u, diag_u, w;  // uniform coefficients, 1/diag, diag, omega
-};
-
-// Per cell: the SOR update gs = (ce pE + cw pW + cn pN + cs pS - rhs) / diag,
-// p += omega (gs - p), whose squared residual diag (gs - p) is summed (GDN eq. 3.44 with the
-// eps weights), or only the squared residual ce (pE - p) + ... - rhs of the current state.
-// The vector kernels do these operations in this order with no FMA, so every cell gets the
-// values of the scalar formulas bit for bit, whichever kernel runs; only the sums of squares
-// are accumulated in lanes.
-// The vector kernels: a whole colour pass in one function so that constants and accumulators
-// stay in registers across the rows. V: the vector type and its operations, width L (2 or 4);
-// a chunk is 4 packed cells.
-#define SKILLTRANSFER_SOR_PASS(V, L, LOADU, STOREU, SET1, ADD, SUB, MUL, AND, BLEND, ZERO)       \
-  V acc = ZERO();                                                                             \
-  const V vcx = SET1(c.cx), vcy = SET1(c.cy), vinv = SET1(c.inv_u), vdg = SET1(c.diag_u),     \
-          vw = SET1(c.w);                                                                     \
-  const int chunks = pw / 4;                                                                  \
-  for (int j = 1; j <= ny; ++j) {                                                             \
-    const std::uint8_t* kind = kinds + static_cast<size_t>(j) * chunks;                       \
-    const int row = j * pw, sh = (colour + j) & 1;                                            \
-    double* Pr = P + row;                                                                     \
-    const double *E = Q + row + sh, *W = E - 1, *N = Q + row + pw, *S = Q + row - pw,         \
-                 *Rr = R + row;                                                               \
-    for (int q = 0; q < chunks; ++q) {                                                        \
-      if (kind[q] == 0) continue;                                                             \
-      for (int k = 4 * q; k < 4 * q + 4; k += L) {                                            \
-        const V pe = LOADU(E + k), pwv = LOADU(W + k), pn = LOADU(N + k), ps = LOADU(S + k),  \
-                rr = LOADU(Rr + k), pc = LOADU(Pr + k);                                       \
-        if (kind[q] == 1) {                                                                   \
-          if (Update) {                                                                       \
-            V t = ADD(MUL(vcx, pe), MUL(vcx, pwv));                                           \
-            t = ADD(t, MUL(vcy, pn));                                                         \
-            t = ADD(t, MUL(vcy, ps));                                                         \
-            t = MUL(SUB(t, rr), vinv);                                                        \
-            const V delta = SUB(t, pc);                                                       \
-            const V ri = MUL(vdg, delta);                                                     \
-            STOREU(Pr + k, ADD(pc, MUL(vw, delta)));                                          \
-            acc = ADD(acc, MUL(ri, ri));                                                      \
-          } else {                                                                            \
-            V t = ADD(MUL(vcx, SUB(pe, pc)), MUL(vcx, SUB(pwv, pc)));                         \
-            t = ADD(t, MUL(vcy, SUB(pn, pc)));                                                \
-            t = ADD(t, MUL(vcy, SUB(ps, pc)));                                                \
-            t = SUB(t, rr);                                                                   \
-            acc = ADD(acc, MUL(t, t));                                                        \
-          }                                                                                   \
-        } else {                                                                              \
-          const int o = row + k;                                                              \
-          const V Ce = LOADU(ce + o), Cw = LOADU(cw + o), Cn = LOADU(cn + o),                 \
-                  Cs = LOADU(cs + o), m = LOADU(mask + o);                                    \
-          if (Update) {                                                                       \
-            V t = ADD(MUL(Ce, pe), MUL(Cw, pwv));                                             \
-            t = ADD(t, MUL(Cn, pn));                                                          \
-            t = ADD(t, MUL(Cs, ps));                                                          \
-            t = MUL(SUB(t, rr), LOADU(inv + o));                                              \
-            const V delta = SUB(t, pc);                                                       \
-            const V ri = AND(m, MUL(LOADU(dg + o), delta));                                   \
-            STOREU(Pr + k, BLEND(pc, ADD(pc, MUL(vw, delta)), m));                            \
-            acc = ADD(acc, MUL(ri, ri));                                                      \
-          } else {                                                                            \
-            V t = ADD(MUL(Ce, SUB(pe, pc)), MUL(Cw, SUB(pwv, pc)));                           \
-            t = ADD(t, MUL(Cn, SUB(pn, pc)));                                                 \
-            t = ADD(t, MUL(Cs, SUB(ps, pc)));                                                 \
-            t = AND(m, SUB(t, rr));                                                           \
-            acc = ADD(acc, MUL(t, t));                                                        \
-          }                                                                                   \
-        }                                                                                     \
-      }                                                                                       \
-    }                                                                                         \
-  }                                                                                           \
-  double lanes[L];                                                                            \
-  STOREU(lanes, acc);                                                                         \
-  double sum = 0.0;                                                                           \
-  for (int l = 0; l < L; ++l) sum += lanes[l];
-
-#define SKILLTRANSFER_SOR_ARGS                                                                 \
-  const std::uint8_t *kinds, int ny, int pw, int colour, double *P, const double *Q,            \
-      const double *R, const double *ce, const double *cw, const double *cn, const double *cs, \
-      const double *inv, const double *dg, const double *mask, const SorConst &c
-
-// Without SSE2 (or with SKILLTRANSFER_SOR_SCALAR defined, to test this path) the same pass runs
-// one cell at a time; the lane mask is a double whose bits are all set or all clear.
-namespace scalar {
-inline double loadu(const double* p) { return *p; }
-inline void storeu(double* p, double x) { *p = x; }
-inline double set1(double x) { return x; }
-inline double add(double a, double b) { return a + b; }
-inline double sub(double a, double b) { return a - b; }
-inline double mul(double a, double b) { return a * b; }
-inline double zero() { return 0.0; }
-inline double and_(double m, double x) {
-  std::uint64_t bm, bx;
-  std::memcpy(&bm, &m, sizeof bm);
-  std::memcpy(&bx, &x, sizeof bx);
-  bx &= bm;
-  std::memcpy(&x, &bx, sizeof bx);
-  return x;
-}
-inline double blend(double a, double b, double m) { return and_(m, 1.0) != 0.0 ? b : a; }
-}  // namespace scalar
-
-#if defined(__SSE2__) && !defined(SKILLTRANSFER_SOR_SCALAR)
-inline __m128d sse_blend(__m128d a, __m128d b, __m128d m) {  // m ? b : a
-  return _mm_or_pd(_mm_and_pd(m, b), _mm_andnot_pd(m, a));
-}
-#endif
-
-template <bool Update>
-double sor_pass_baseline(SKILLTRANSFER_SOR_ARGS) {
-#if defined(__SSE2__) && !defined(SKILLTRANSFER_SOR_SCALAR)
-  SKILLTRANSFER_SOR_PASS(__m128d, 2, _mm_loadu_pd, _mm_storeu_pd, _mm_set1_pd, _mm_add_pd,
-                         _mm_sub_pd, _mm_mul_pd, _mm_and_pd, sse_blend, _mm_setzero_pd)
-#else
-  SKILLTRANSFER_SOR_PASS(double, 1, scalar::loadu, scalar::storeu, scalar::set1, scalar::add,
-                         scalar::sub, scalar::mul, scalar::and_, scalar::blend, scalar::zero)
-#endif
-  return sum;
-}
-
-#if defined(SKILLTRANSFER_SOR_AVX)
-// The same pass with 4-wide AVX (no FMA), chosen at run time when the CPU has AVX.
-template <bool Update>
-__attribute__((target("avx"))) double sor_pass_avx(SKILLTRANSFER_SOR_ARGS) {
-  SKILLTRANSFER_SOR_PASS(__m256d, 4, _mm256_loadu_pd, _mm256_storeu_pd, _mm256_set1_pd,
-                         _mm256_add_pd, _mm256_sub_pd, _mm256_mul_pd, _mm256_and_pd,
-                         _mm256_blendv_pd, _mm256_setzero_pd)
-  _mm256_zeroupper();  // no AVX-SSE transition penalty in the baseline code that follows
-  return sum;
-}
-
-bool cpu_has_avx() {
-  static const bool has = __builtin_cpu_supports("avx") && !std::getenv("SKILLTRANSFER_NO_AVX");
-  return has;
-}
-#endif
-
-}  // namespace
-
 void MacSolver::pack_pressure() {
   const int nx = config_.nx, ny = config_.ny;
   for (int j = 0; j <= ny + 1; ++j) {
@@ -699,30 +552,29 @@ void MacSolver::unpack_pressure() {
   }
 }
 
-// One colour's pass over its runs: an SOR update (returns the sum of squared residuals taken
-// before each update) or only the residual of the current state. Setting the environment
-// variable SKILLTRANSFER_NO_AVX selects the baseline (SSE2) kernel, for comparisons.
+// One colour's pass (sor_kernels.hpp): an SOR update (returns the sum of squared residuals
+// taken before each update) or only the residual of the current state.
 double MacSolver::sweep_colour(int colour, bool update) {
   const double idx2 = 1.0 / (dx_ * dx_), idy2 = 1.0 / (dy_ * dy_);
   const double diag_u = idx2 + idx2 + idy2 + idy2;
-  const SorConst k{idx2, idy2, 1.0 / diag_u, diag_u, config_.omega};
+  const sor::Constants k{idx2, idy2, 1.0 / diag_u, diag_u, config_.omega};
   const int c = colour, o = 1 - colour;
-  const std::uint8_t* kinds = chunk_kind_[c].data();
-  double* P = pp_[c].data();
-  const double* Q = pp_[o].data();
-  const double* R = pr_[c].data();
-  const double *ce = pce_[c].data(), *cw = pcw_[c].data(), *cn = pcn_[c].data(),
-               *cs = pcs_[c].data(), *inv = pinv_[c].data(), *dg = pdiag_[c].data(),
-               *mask = pmask_[c].data();
-#define SKILLTRANSFER_SOR_CALL(F) F(kinds, config_.ny, pw_, c, P, Q, R, ce, cw, cn, cs, inv, dg, mask, k)
-#if defined(SKILLTRANSFER_SOR_AVX)
-  if (cpu_has_avx())
-    return update ? SKILLTRANSFER_SOR_CALL(sor_pass_avx<true>)
-                  : SKILLTRANSFER_SOR_CALL(sor_pass_avx<false>);
-#endif
-  return update ? SKILLTRANSFER_SOR_CALL(sor_pass_baseline<true>)
-                : SKILLTRANSFER_SOR_CALL(sor_pass_baseline<false>);
-#undef SKILLTRANSFER_SOR_CALL
+  sor::ColourPass pass;
+  pass.kinds = chunk_kind_[c].data();
+  pass.ny = config_.ny;
+  pass.pw = pw_;
+  pass.colour = c;
+  pass.P = pp_[c].data();
+  pass.Q = pp_[o].data();
+  pass.R = pr_[c].data();
+  pass.ce = pce_[c].data();
+  pass.cw = pcw_[c].data();
+  pass.cn = pcn_[c].data();
+  pass.cs = pcs_[c].data();
+  pass.inv = pinv_[c].data();
+  pass.dg = pdiag_[c].data();
+  pass.mask = pmask_[c].data();
+  return sor::colour_pass(pass, k, update);
 }
 
 double MacSolver::poisson_residual() {
