@@ -27,7 +27,8 @@ namespace {
 /// with both variants in one function GCC 12 runs out of registers in the row loop (+8 % of
 /// instructions, measured with callgrind on the 64 x 64 cavity).
 template <class Ops, bool Update>
-[[gnu::noinline]] SKILLTRANSFER_SOR_TARGET double pass_kernel(const ColourPass& a, const Constants& c) {
+[[gnu::noinline]] SKILLTRANSFER_SOR_TARGET double pass_kernel(const ColourPass& a,
+                                                              const Constants& c) {
   using V = typename Ops::V;
   constexpr int L = Ops::width;
   static_assert(L == 1 || L == 2 || L == 4, "a chunk of 4 cells must split into whole vectors");

@@ -320,228 +320,346 @@ def _similarity(scale: float, R: np.ndarray, t: np.ndarray) -> Callable[[np.ndar
     return lambda p: scale * p @ R.T + t
 
 
-def _synthesise(
-    seed: int,
-    trial: int,
-    op: _Operator,
-    deviation: str | None,
-    pose_rate: float,
-    force_rate: float,
-    T_world_organ: np.ndarray,
-) -> tuple[dict[str, ArmRecording], dict[str, Any]]:
-    """One demonstration: arm recordings and the noise-free truth."""
+# ------------------------------------------------------------------------------------------
+# One demonstration, phase by phase. The phases share one explicit state object; each phase
+# function reads what the earlier phases decided and records its movements, gripper events,
+# events and truth phases in it. Every random draw comes from ``_KnotPlan.rng`` in story
+# order, so the order of the calls in :func:`_synthesise` is part of the generator's output
+# (the stored checksums in tests/synthetic/test_knot_regression.py check it).
+@dataclass
+class _KnotPlan:
+    """The noise-free plan of one demonstration while its phases are being laid out.
+
+    Positions named ``*_organ`` or without a suffix are in the organ frame before the
+    operator's distortion [m]; times are on the demonstration clock [s].
+    """
+
+    rng: np.random.Generator
+    op: _Operator
+    deviation: str | None
+    T_world_organ: np.ndarray
+    prm: dict[str, float]  # shape parameters of this demonstration (_sample_params)
+    k: float  # speed factor: the operator's, jittered per demonstration
+    dur: dict[str, float]  # nominal phase durations scaled by k and jittered [s]
+    arms: dict[str, _Arm] = field(default_factory=dict)
+    events: list[dict[str, Any]] = field(default_factory=list)
+    phases: list[dict[str, Any]] = field(default_factory=list)
+    # geometry (set by _plan_geometry)
+    needle: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    right_hold: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    left_pull_end: np.ndarray = field(default_factory=lambda: np.zeros(3))  # needle pulled to
+    holder_pos: np.ndarray = field(default_factory=lambda: np.zeros(3))  # loop centre
+    winder: str = "left"  # the arm that winds the loop
+    holder: str = "right"  # the arm the loop is wound around
+    loop: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    # the phases' times and decisions, in story order
+    t_pull_end: float = math.nan  # end of pull_needle
+    t_loop_start: float = math.nan
+    t_loop_end: float = math.nan
+    t_onset: float = math.nan  # the assistant starts pulling (force onset)
+    tension_dir: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    assist_end: np.ndarray = field(default_factory=lambda: np.zeros(3))  # end of the slow pull
+    leader: str = "right"  # the arm that approaches the loose end
+    follower: str = "left"  # the arm imitating it
+    approach_from: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    sync_scale: float = math.nan
+    t_approach_start: float = math.nan
+    t_approach_end: float = math.nan
+    t_release: float = math.nan  # the assistant lets the tension go
+    end_target: np.ndarray = field(default_factory=lambda: np.zeros(3))  # where the end is grabbed
+    t_assist_open: float = math.nan
+    t_end: float = math.nan  # end of the recording
+
+    @property
+    def loop_around_left(self) -> bool:
+        return self.deviation == "loop_around_left"
+
+    @property
+    def no_tension(self) -> bool:
+        return self.deviation == "no_tension"
+
+    def pause(self) -> float:
+        """A random hold between two movements [s]."""
+        return self.rng.uniform(0.3, 0.9) * self.k
+
+    def jitter(self, low: float, high: float) -> float:
+        """A random delay in [low, high] s at the operator's speed."""
+        return self.rng.uniform(low, high) * self.k
+
+    def to_world(self, p: Any) -> np.ndarray:
+        """Organ frame -> world: the operator's affine distortion, then T_world_organ."""
+        Rw, tw = self.T_world_organ[:3, :3], self.T_world_organ[:3, 3]
+        return (np.asarray(p) @ self.op.A.T + self.op.t) @ Rw.T + tw
+
+    def to_organ(self, p_world: Any) -> np.ndarray:
+        """Inverse of :meth:`to_world` for one point."""
+        Rw, tw = self.T_world_organ[:3, :3], self.T_world_organ[:3, 3]
+        return np.linalg.solve(self.op.A, (np.asarray(p_world) - tw) @ Rw - self.op.t)
+
+    def grip(self, arm: str, time: float, closes: bool) -> None:
+        self.arms[arm].gripper.append((time, closes))
+        self.events.append(
+            {"type": "gripper_close" if closes else "gripper_open", "arm": arm, "time": time}
+        )
+
+    def cluster(self, arm: str, time: float) -> None:
+        self.events.append({"type": "movement_cluster", "arm": arm, "time": time})
+
+    def add_phase(
+        self, pid: str, arm: str, t_a: float, t_b: float, kind: str, **extra: Any
+    ) -> None:
+        self.phases.append(
+            {"id": pid, "arm": arm, "t_start": t_a, "t_end": t_b, "kind": kind, **extra}
+        )
+
+
+def _new_plan(
+    seed: int, trial: int, op: _Operator, deviation: str | None, T_world_organ: np.ndarray
+) -> _KnotPlan:
+    """Draw the demonstration's shape parameters, speed and durations."""
     rng = np.random.default_rng([seed, trial, 104729])
     prm = _sample_params(rng)
     k = op.speed * rng.uniform(0.9, 1.1)
     dur = {key: v * k * rng.uniform(0.9, 1.1) for key, v in _BASE_DURATION.items()}
-    pause = lambda: rng.uniform(0.3, 0.9) * k  # noqa: E731
+    return _KnotPlan(rng, op, deviation, T_world_organ, prm, k, dur)
 
-    # organ frame -> world: T_world_organ after the operator's affine distortion
-    Rw, tw = T_world_organ[:3, :3], T_world_organ[:3, 3]
-    to_world = lambda p: (np.asarray(p) @ op.A.T + op.t) @ Rw.T + tw  # noqa: E731
 
+def _plan_geometry(s: _KnotPlan) -> None:
+    """Needle, right hold and the loop: who winds it around whom, and where."""
+    prm = s.prm
     lp = dict(
         radius=prm["loop_radius"],
         tilt=prm["loop_tilt"],
         azimuth=prm["loop_azimuth"],
         start=prm["loop_start"],
     )
-    needle = _NEEDLE + np.array([prm["needle_dx"], prm["needle_dy"], 0.0])
-    right_hold = _RIGHT_HOLD + np.array([prm["hold_dx"], prm["hold_dy"], prm["hold_dz"]])
-    loop_around_left = deviation == "loop_around_left"
-
-    # Who winds the loop around whom. The left always pulls the needle to the loop start next
-    # to the right jaw; in "loop_around_left" the right then winds around the left tip instead,
-    # starting from its own position (which is on that loop's circle, half a turn on).
-    if loop_around_left:
-        left_pull_end = _loop_start(right_hold, **lp)
-        winder, holder, holder_pos = "right", "left", left_pull_end
+    s.needle = _NEEDLE + np.array([prm["needle_dx"], prm["needle_dy"], 0.0])
+    s.right_hold = _RIGHT_HOLD + np.array([prm["hold_dx"], prm["hold_dy"], prm["hold_dz"]])
+    # The left always pulls the needle to the loop start next to the right jaw; in
+    # "loop_around_left" the right then winds around the left tip instead, starting from its
+    # own position (which is on that loop's circle, half a turn on).
+    if s.loop_around_left:
+        s.left_pull_end = _loop_start(s.right_hold, **lp)
+        s.winder, s.holder, s.holder_pos = "right", "left", s.left_pull_end
     else:
-        holder_pos = _loop_centre(right_hold, prm["loop_tilt"], prm["loop_azimuth"])
-        left_pull_end = _loop_start(holder_pos, **lp)
-        winder, holder = "left", "right"
-    right_start = right_hold
-    loop_start_angle = prm["loop_start"] + (math.pi if loop_around_left else 0.0)
-    loop = _loop_path(
-        holder_pos,
+        s.holder_pos = _loop_centre(s.right_hold, prm["loop_tilt"], prm["loop_azimuth"])
+        s.left_pull_end = _loop_start(s.holder_pos, **lp)
+        s.winder, s.holder = "left", "right"
+    s.loop = _loop_path(
+        s.holder_pos,
         radius=prm["loop_radius"],
         turns=prm["loop_turns"],
         tilt=prm["loop_tilt"],
         azimuth=prm["loop_azimuth"],
-        start=loop_start_angle,
+        start=prm["loop_start"] + (math.pi if s.loop_around_left else 0.0),
         shrink=prm["loop_shrink"],
-        helix_rise=prm["helix_rise"] if deviation == "helix_loop" else 0.0,
+        helix_rise=prm["helix_rise"] if s.deviation == "helix_loop" else 0.0,
     )
-
-    arms = {
-        "left": _Arm(to_world(needle)),
-        "right": _Arm(to_world(right_start)),
-        "assistant": _Arm(to_world(_ASSIST_START)),
+    s.arms = {
+        "left": _Arm(s.to_world(s.needle)),
+        "right": _Arm(s.to_world(s.right_hold)),
+        "assistant": _Arm(s.to_world(_ASSIST_START)),
     }
-    events: list[dict[str, Any]] = []
-    phases: list[dict[str, Any]] = []
 
-    def grip(arm: str, time: float, closes: bool) -> None:
-        arms[arm].gripper.append((time, closes))
-        events.append(
-            {"type": "gripper_close" if closes else "gripper_open", "arm": arm, "time": time}
-        )
 
-    def cluster(arm: str, time: float) -> None:
-        events.append({"type": "movement_cluster", "arm": arm, "time": time})
+def _pull_needle(s: _KnotPlan) -> None:
+    """Phase 1: the left grasps the needle and pulls it out to the loop start (linear)."""
+    t = s.jitter(0.5, 1.2)
+    s.grip("left", t, True)
+    t_a = t + s.jitter(0.25, 0.45)
+    s.t_pull_end = t_a + s.dur["pull_needle"]
+    s.arms["left"].steer(
+        _line(s.to_world(s.needle), s.to_world(s.left_pull_end)), t_a, s.t_pull_end
+    )
+    s.cluster("left", s.t_pull_end)
+    s.add_phase("pull_needle", "left", t_a, s.t_pull_end, "linear")
 
-    def phase(pid: str, arm: str, t_a: float, t_b: float, kind: str, **extra: Any) -> None:
-        phases.append({"id": pid, "arm": arm, "t_start": t_a, "t_end": t_b, "kind": kind, **extra})
 
-    # 1. left pulls the needle out (linear)
-    t = rng.uniform(0.5, 1.2) * k
-    grip("left", t, True)
-    t1s = t + rng.uniform(0.25, 0.45) * k
-    t1e = t1s + dur["pull_needle"]
-    arms["left"].steer(_line(to_world(needle), to_world(left_pull_end)), t1s, t1e)
-    cluster("left", t1e)
-    phase("pull_needle", "left", t1s, t1e, "linear")
-
-    # 2. the loop (planar spiral around the holder's jaw); holder pauses
-    t2s = t1e + pause()
-    t2e = t2s + dur["wind_loop"]
-    loop_w = to_world(loop)
-    arms[winder].steer(loop_w, t2s, t2e, narrow_start=0.3, curvature_length_m=0.03)
-    cluster(winder, t2e)
-    events.append({"type": "pause", "arm": holder, "time": 0.5 * (t2s + t2e)})
-    u_, v_, _ = _loop_basis(prm["loop_tilt"], prm["loop_azimuth"])
-    phase(
+def _wind_loop(s: _KnotPlan) -> None:
+    """Phase 2: the winder draws the loop (planar spiral) around the holder's jaw, which waits."""
+    s.t_loop_start = s.t_pull_end + s.pause()
+    s.t_loop_end = s.t_loop_start + s.dur["wind_loop"]
+    t_a, t_b = s.t_loop_start, s.t_loop_end
+    s.arms[s.winder].steer(s.to_world(s.loop), t_a, t_b, narrow_start=0.3, curvature_length_m=0.03)
+    s.cluster(s.winder, t_b)
+    s.events.append({"type": "pause", "arm": s.holder, "time": 0.5 * (t_a + t_b)})
+    u_, v_, _ = _loop_basis(s.prm["loop_tilt"], s.prm["loop_azimuth"])
+    Rw = s.T_world_organ[:3, :3]
+    s.add_phase(
         "wind_loop",
-        winder,
-        t2s,
-        t2e,
-        "helix" if deviation == "helix_loop" else "planar",
-        centre=to_world(holder_pos),
-        normal=_unit(np.cross(op.A @ u_, op.A @ v_) @ Rw.T),
-        radius=prm["loop_radius"],
-        turns=prm["loop_turns"],
+        s.winder,
+        t_a,
+        t_b,
+        "helix" if s.deviation == "helix_loop" else "planar",
+        centre=s.to_world(s.holder_pos),
+        normal=_unit(np.cross(s.op.A @ u_, s.op.A @ v_) @ Rw.T),
+        radius=s.prm["loop_radius"],
+        turns=s.prm["loop_turns"],
     )
 
-    # 3. assistant grasps the loose end and (unless "no_tension") pulls under force control
-    grip("assistant", t2s, True)
-    t_onset = t2s + rng.uniform(0.3, 0.6) * k
-    tension_dir = _rot_z(prm["tension_az"]) @ _TENSION_DIR
-    assist_end = _ASSIST_START + prm["tension_travel"] * tension_dir
 
-    no_tension = deviation == "no_tension"
-    inv = lambda pw: np.linalg.solve(op.A, (np.asarray(pw) - tw) @ Rw - op.t)  # noqa: E731
+def _grasp_loose_end(s: _KnotPlan) -> None:
+    """Phase 3 starts: the assistant grasps the loose end; its pull is planned with phase 4."""
+    s.grip("assistant", s.t_loop_start, True)
+    s.t_onset = s.t_loop_start + s.jitter(0.3, 0.6)
+    s.tension_dir = _rot_z(s.prm["tension_az"]) @ _TENSION_DIR
+    s.assist_end = _ASSIST_START + s.prm["tension_travel"] * s.tension_dir
 
-    def plan_tension(t_release: float) -> np.ndarray:
-        """Plan the assistant's slow pull; returns the grab target (organ frame) at ``t4e``."""
-        arms["assistant"].moves.clear()
-        if no_tension:
-            return _ASSIST_START + _END_OFFSET
-        path = _line(to_world(_ASSIST_START), to_world(assist_end))
-        move = arms["assistant"].steer(
-            path, t_onset - 0.25, t_release - 0.2, narrow_start=0.0, narrow_end=0.0
-        )
-        # where the end is grabbed: next to the assistant's jaw when the leader arrives
-        return inv(move(np.array([t4e]))[0]) + _END_OFFSET
 
-    # 4. approach to the loose end (planar curve) with the other arm imitating it
-    leader, follower = ("left", "right") if loop_around_left else ("right", "left")
-    t4s = t2e + pause()
-    approach_from = right_hold if not loop_around_left else left_pull_end
-    sync_scale = prm["sync_scale"]
-    if deviation == "phases_swapped":
-        # right first grasps at its hold and pulls a short line, then does the approach
-        grip("right", t4s, True)
-        ps = t4s + rng.uniform(0.3, 0.5) * k
-        pe = ps + dur["pull_through"] * 0.6
-        short_end = right_hold + np.array([0.015, -0.010, 0.012])
-        arms["right"].steer(_line(to_world(right_hold), to_world(short_end)), ps, pe)
-        cluster("right", pe)
-        phase("pull_through", "right", ps, pe, "linear")
-        grip("right", pe + rng.uniform(0.2, 0.4) * k, False)
-        t4s = pe + 0.5 + pause()
-        approach_from = short_end
-        sync_scale = 0.5 * prm["sync_scale"] / 0.8  # keeps the follower clear of the tissue
-    t4e = t4s + dur["approach_end"]
-    t_release = t4e + rng.uniform(0.1, 0.3) * k
-    end_target = plan_tension(t_release)
-    if loop_around_left:
-        grip("left", t4s - 0.3, False)  # drops the needle to go for the loose end itself
-    approach = to_world(_arc_path(approach_from, end_target, prm["bulge"], prm["bulge_angle"]))
-    lead_move = arms[leader].steer(approach, t4s, t4e, narrow_start=0.3)
-    cluster(leader, t4e)
-    phase("approach_end", leader, t4s, t4e, "planar")
-    # follower: similarity transform of the leader's path, same timing, starting where it is
-    R_sync = _rot_z(prm["sync_yaw"])
-    follower_start = arms[follower].position(np.array([t4s]))[0]
-    t_sync = follower_start - sync_scale * R_sync @ approach[0]
-    sim = _similarity(sync_scale, R_sync, t_sync)
-    arms[follower].move(t4s, t4e, lambda tt, f=lead_move: sim(f(tt)), sim(approach[-1]))
-    cluster(follower, t4e)
-    phase(
-        "follow_right" if follower == "left" else "follow_left",
-        follower,
-        t4s,
-        t4e,
+def _early_pull_through(s: _KnotPlan) -> None:
+    """"phases_swapped": the right grasps at its hold and pulls a short line before approaching."""
+    t_a = s.t_approach_start
+    s.grip("right", t_a, True)
+    ps = t_a + s.jitter(0.3, 0.5)
+    pe = ps + s.dur["pull_through"] * 0.6
+    short_end = s.right_hold + np.array([0.015, -0.010, 0.012])
+    s.arms["right"].steer(_line(s.to_world(s.right_hold), s.to_world(short_end)), ps, pe)
+    s.cluster("right", pe)
+    s.add_phase("pull_through", "right", ps, pe, "linear")
+    s.grip("right", pe + s.jitter(0.2, 0.4), False)
+    s.t_approach_start = pe + 0.5 + s.pause()
+    s.approach_from = short_end
+    s.sync_scale = 0.5 * s.prm["sync_scale"] / 0.8  # keeps the follower clear of the tissue
+
+
+def _plan_tension(s: _KnotPlan) -> np.ndarray:
+    """The assistant's slow pull (unless "no_tension"); returns where the leader grabs the end.
+
+    The grab target (organ frame) lies next to the assistant's jaw when the leader arrives at
+    the end of its approach.
+    """
+    arm = s.arms["assistant"]
+    arm.moves.clear()
+    if s.no_tension:
+        return _ASSIST_START + _END_OFFSET
+    path = _line(s.to_world(_ASSIST_START), s.to_world(s.assist_end))
+    move = arm.steer(path, s.t_onset - 0.25, s.t_release - 0.2, narrow_start=0.0, narrow_end=0.0)
+    return s.to_organ(move(np.array([s.t_approach_end]))[0]) + _END_OFFSET
+
+
+def _approach_end(s: _KnotPlan) -> tuple[np.ndarray, Callable[[np.ndarray], np.ndarray]]:
+    """Phase 4: the leader approaches the loose end (planar curve).
+
+    Returns the path [m, world] and the leader's motion along it (time -> position).
+    """
+    if s.loop_around_left:
+        s.grip("left", s.t_approach_start - 0.3, False)  # drops the needle to go for the end
+    approach = s.to_world(
+        _arc_path(s.approach_from, s.end_target, s.prm["bulge"], s.prm["bulge_angle"])
+    )
+    t_a, t_b = s.t_approach_start, s.t_approach_end
+    lead_move = s.arms[s.leader].steer(approach, t_a, t_b, narrow_start=0.3)
+    s.cluster(s.leader, t_b)
+    s.add_phase("approach_end", s.leader, t_a, t_b, "planar")
+    return approach, lead_move
+
+
+def _follow_leader(
+    s: _KnotPlan, approach: np.ndarray, lead_move: Callable[[np.ndarray], np.ndarray]
+) -> None:
+    """Phase 4, other arm: a similarity transform of the leader's path, same timing, starting
+    where the follower is."""
+    t_a, t_b = s.t_approach_start, s.t_approach_end
+    start, end = approach[0], approach[-1]
+    R_sync = _rot_z(s.prm["sync_yaw"])
+    follower_start = s.arms[s.follower].position(np.array([t_a]))[0]
+    t_sync = follower_start - s.sync_scale * R_sync @ start
+    sim = _similarity(s.sync_scale, R_sync, t_sync)
+    s.arms[s.follower].move(t_a, t_b, lambda tt, f=lead_move: sim(f(tt)), sim(end))
+    s.cluster(s.follower, t_b)
+    s.add_phase(
+        "follow_right" if s.follower == "left" else "follow_left",
+        s.follower,
+        t_a,
+        t_b,
         "synchronized",
         synchronized_with="approach_end",
-        scale=sync_scale,
+        scale=s.sync_scale,
         rotation=R_sync,
         translation=t_sync,
     )
 
-    # tension (force) phase and its release
-    f_mag = prm["tension_force"]
-    if not no_tension:
-        events.append({"type": "force_onset", "arm": "assistant", "time": t_onset})
-        events.append({"type": "force_release", "arm": "assistant", "time": t_release})
-    grab = t_release + rng.uniform(0.3, 0.6) * k
-    grip(leader, grab, True)
-    assist_open = grab + rng.uniform(0.3, 0.5) * k
-    grip("assistant", assist_open, False)
 
-    # 5. the end is pulled through the loop (linear)
-    t_last = assist_open
-    if deviation not in ("pull_through_missing", "phases_swapped"):
-        t5s = assist_open + rng.uniform(0.1, 0.3) * k
-        t5e = t5s + dur["pull_through"]
+def _approach_and_follow(s: _KnotPlan) -> None:
+    """Phase 4 with the tension it overlaps: timing, the assistant's pull, leader, follower."""
+    s.leader, s.follower = ("left", "right") if s.loop_around_left else ("right", "left")
+    s.t_approach_start = s.t_loop_end + s.pause()
+    s.approach_from = s.right_hold if not s.loop_around_left else s.left_pull_end
+    s.sync_scale = s.prm["sync_scale"]
+    if s.deviation == "phases_swapped":
+        _early_pull_through(s)
+    s.t_approach_end = s.t_approach_start + s.dur["approach_end"]
+    s.t_release = s.t_approach_end + s.jitter(0.1, 0.3)
+    s.end_target = _plan_tension(s)
+    approach, lead_move = _approach_end(s)
+    _follow_leader(s, approach, lead_move)
+
+
+def _release_tension(s: _KnotPlan) -> None:
+    """Phase 3 ends: force events; the leader grabs the end, then the assistant lets go."""
+    if not s.no_tension:
+        s.events.append({"type": "force_onset", "arm": "assistant", "time": s.t_onset})
+        s.events.append({"type": "force_release", "arm": "assistant", "time": s.t_release})
+    grab = s.t_release + s.jitter(0.3, 0.6)
+    s.grip(s.leader, grab, True)
+    s.t_assist_open = grab + s.jitter(0.3, 0.5)
+    s.grip("assistant", s.t_assist_open, False)
+
+
+def _pull_through(s: _KnotPlan) -> None:
+    """Phase 5: the end is pulled through the loop (linear), then the grippers open."""
+    t_last = s.t_assist_open
+    if s.deviation not in ("pull_through_missing", "phases_swapped"):
+        t_a = s.t_assist_open + s.jitter(0.1, 0.3)
+        t_b = t_a + s.dur["pull_through"]
+        prm = s.prm
         through = (
-            (right_hold if not loop_around_left else left_pull_end)
+            (s.right_hold if not s.loop_around_left else s.left_pull_end)
             + (
                 _PULL_THROUGH
-                if not loop_around_left
+                if not s.loop_around_left
                 else _PULL_THROUGH * np.array([-1.0, 1.0, 1.0])
             )
             + np.array([prm["pull_dx"], prm["pull_dy"], prm["pull_dz"]])
         )
-        arms[leader].steer(_line(to_world(end_target), to_world(through)), t5s, t5e)
-        cluster(leader, t5e)
-        phase("pull_through", leader, t5s, t5e, "linear")
-        grip(leader, t5e + rng.uniform(0.2, 0.4) * k, False)
-        t_last = t5e
-    if not loop_around_left:
-        grip("left", t_last + rng.uniform(0.4, 0.7) * k, False)
-    t_end = max(e["time"] for e in events) + rng.uniform(0.5, 1.0) * k
+        s.arms[s.leader].steer(_line(s.to_world(s.end_target), s.to_world(through)), t_a, t_b)
+        s.cluster(s.leader, t_b)
+        s.add_phase("pull_through", s.leader, t_a, t_b, "linear")
+        s.grip(s.leader, t_b + s.jitter(0.2, 0.4), False)
+        t_last = t_b
+    if not s.loop_around_left:
+        s.grip("left", t_last + s.jitter(0.4, 0.7), False)
+    s.t_end = max(e["time"] for e in s.events) + s.jitter(0.5, 1.0)
 
-    # --- sample the clocks -------------------------------------------------------------------
-    t_pose = np.arange(0.0, t_end, 1.0 / pose_rate)
-    t_force = np.arange(0.0, t_end, 1.0 / force_rate)
+
+def _record(
+    s: _KnotPlan, seed: int, trial: int, pose_rate: float, force_rate: float
+) -> tuple[dict[str, ArmRecording], dict[str, dict[str, np.ndarray]], float]:
+    """Sample the plan on the pose and force clocks and add the operator's noise.
+
+    Returns the recordings, the noise-free streams per arm and the tremor frequency [Hz].
+    """
+    prm, op = s.prm, s.op
+    Rw = s.T_world_organ[:3, :3]
+    t_pose = np.arange(0.0, s.t_end, 1.0 / pose_rate)
+    t_force = np.arange(0.0, s.t_end, 1.0 / force_rate)
     clean: dict[str, dict[str, np.ndarray]] = {}
     recordings: dict[str, ArmRecording] = {}
     op_rng = np.random.default_rng([seed, trial, 15485863])
     tremor_hz = float(np.clip(op.tremor_hz + op_rng.uniform(-0.2, 0.2), 8.0, 12.0))
     for name in ARMS:
-        arm = arms[name]
+        arm = s.arms[name]
         pos = arm.position(t_pose)
         state = arm.gripper_state(t_pose)
         angle = prm["open_angle"] + (prm["closed_angle"] - prm["open_angle"]) * state
         force = np.zeros((t_force.shape[0], 3))
-        if name == "assistant" and not no_tension:
-            f_dir = _unit(tension_dir @ op.A.T @ Rw.T)
+        if name == "assistant" and not s.no_tension:
+            f_dir = _unit(s.tension_dir @ op.A.T @ Rw.T)
             mod = 1.0 + 0.05 * np.sin(2 * np.pi * 0.4 * t_force + prm["force_mod_phase"])
-            env = smooth_ramp(t_force, t_onset, _FORCE_RAMP_S) * (
-                1.0 - smooth_ramp(t_force, t_release, _RELEASE_RAMP_S)
+            env = smooth_ramp(t_force, s.t_onset, _FORCE_RAMP_S) * (
+                1.0 - smooth_ramp(t_force, s.t_release, _RELEASE_RAMP_S)
             )
-            force = (f_mag * mod * env)[:, None] * f_dir
+            force = (prm["tension_force"] * mod * env)[:, None] * f_dir
         clean[name] = {
             "time": t_pose,
             "position": pos,
@@ -566,23 +684,33 @@ def _synthesise(
             gripper_closed=state > 0.5,
             name=name,
         )
+    return recordings, clean, tremor_hz
 
+
+def _truth_phases(
+    s: _KnotPlan, clean: dict[str, dict[str, np.ndarray]]
+) -> list[dict[str, Any]]:
+    """The planned phases with their noise-free paths, plus the force phase, by start time."""
+    t_pose = clean["left"]["time"]
+    t_force = clean["left"]["force_time"]
+    phases = s.phases
     for ph in phases:
         c = clean[ph["arm"]]
         m = (t_pose >= ph["t_start"]) & (t_pose <= ph["t_end"])
         ph["time"] = t_pose[m]
         ph["path"] = c["position"][m]
-    if not no_tension:
-        fm = (t_force >= t2s) & (t_force <= t_release)
+    if not s.no_tension:
+        t_a, t_b = s.t_loop_start, s.t_release
+        fm = (t_force >= t_a) & (t_force <= t_b)
         fa = clean["assistant"]["force"][fm]
         i = int(np.argmax(np.linalg.norm(fa, axis=1)))
-        m = (t_pose >= t2s) & (t_pose <= t_release)
+        m = (t_pose >= t_a) & (t_pose <= t_b)
         phases.append(
             {
                 "id": "tension",
                 "arm": "assistant",
-                "t_start": t2s,
-                "t_end": t_release,
+                "t_start": t_a,
+                "t_end": t_b,
                 "kind": "force",
                 "time": t_pose[m],
                 "path": clean["assistant"]["position"][m],
@@ -591,14 +719,37 @@ def _synthesise(
             }
         )
     phases.sort(key=lambda p: (p["t_start"], p["id"]))
-    events.sort(key=lambda e: (e["time"], e["arm"]))
+    return phases
+
+
+def _synthesise(
+    seed: int,
+    trial: int,
+    op: _Operator,
+    deviation: str | None,
+    pose_rate: float,
+    force_rate: float,
+    T_world_organ: np.ndarray,
+) -> tuple[dict[str, ArmRecording], dict[str, Any]]:
+    """One demonstration: arm recordings and the noise-free truth (docs/synthetic.md)."""
+    s = _new_plan(seed, trial, op, deviation, T_world_organ)
+    _plan_geometry(s)
+    _pull_needle(s)  # 1
+    _wind_loop(s)  # 2
+    _grasp_loose_end(s)  # 3, start
+    _approach_and_follow(s)  # 4 (and the assistant's pull)
+    _release_tension(s)  # 3, end
+    _pull_through(s)  # 5
+    recordings, clean, tremor_hz = _record(s, seed, trial, pose_rate, force_rate)
+    phases = _truth_phases(s, clean)
+    s.events.sort(key=lambda e: (e["time"], e["arm"]))
     truth = {
         "phases": phases,
-        "events": events,
+        "events": s.events,
         "operator": {
             "id": op.name,
             "skill_level": op.skill,
-            "speed_factor": k,
+            "speed_factor": s.k,
             "tremor_hz": tremor_hz,
             "tremor_amplitude_m": op.tremor_m,
             "T_organ_distorted": op.matrix(),
