@@ -17,9 +17,9 @@ from typing import Any, Callable, Sequence, Union
 
 import numpy as np
 
-from .._validation import check_array, check_points, check_positive, check_time
+from ..validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
-from ._metrics import distance_to_polyline, total_turning
+from ..metrics import distance_to_polyline, total_turning
 
 __all__ = [
     "FluidConfig",

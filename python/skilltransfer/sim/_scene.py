@@ -25,8 +25,8 @@ from typing import Iterator, Mapping, Sequence
 
 import numpy as np
 
-from .._core.trocar import Trocar
-from .._validation import check_array, check_positive
+from ..kinematics import Trocar
+from ..validation import check_array, check_positive
 from ..errors import InvalidInputError
 from ._layout import (
     ENDOSCOPE_TIP, INSTRUMENT, ORGAN_CENTER, ORGAN_SEMI_AXES, TROCAR_POINTS, WORKSPACE_BOX,
