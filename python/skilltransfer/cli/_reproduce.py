@@ -44,16 +44,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def _plot_generic(results: list, demos: list, path: pathlib.Path, title: str) -> None:
-    import io
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from .._atomic import atomic_write_bytes
+    from .._plotting import new_figure, png_bytes
 
-    fig, ax = plt.subplots(figsize=(5, 5))
+    fig = new_figure(figsize=(5, 5))
+    ax = fig.subplots()
     for k, (res, demo) in enumerate(zip(results, demos)):
         pos = demo.arms["hand"].position
         ax.plot(pos[:, 0], pos[:, 1], "k--", lw=1, label="demonstration" if k == 0 else None)
@@ -61,10 +56,7 @@ def _plot_generic(results: list, demos: list, path: pathlib.Path, title: str) ->
     ax.set_aspect("equal")
     ax.legend()
     ax.set_title(title)
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())
+    atomic_write_bytes(path, png_bytes(fig, dpi=110, bbox_inches="tight"))
 
 
 def run_lasa(args: argparse.Namespace) -> int:

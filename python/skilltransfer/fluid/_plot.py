@@ -2,30 +2,22 @@
 
 from __future__ import annotations
 
-import io
 import os
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
 from .._atomic import atomic_write_bytes
+from .._plotting import new_figure, png_bytes
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["plot_instantiation", "plot_cavity", "plot_instantiations"]
 
 
-def _figure():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: str | os.PathLike[str]) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    atomic_write_bytes(path, buf.getvalue())
+def _save(fig: Figure, path: str | os.PathLike[str]) -> None:
+    atomic_write_bytes(path, png_bytes(fig, dpi=110, bbox_inches="tight"))
 
 
 def _field(ax, inst) -> None:
@@ -45,11 +37,11 @@ def _field(ax, inst) -> None:
 
 def plot_instantiations(items: Sequence[Any], path: str | os.PathLike[str], title: str = "") -> None:
     """One panel per instantiation: final flow speed and streamlines, demo and particle paths."""
-    plt = _figure()
     n = len(items)
     cols = min(n, 4)
     rows = (n + cols - 1) // cols
-    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 4.0 * rows), squeeze=False)
+    fig = new_figure(figsize=(4.2 * cols, 4.0 * rows))
+    axes = fig.subplots(rows, cols, squeeze=False)
     for ax, inst in zip(axes.ravel(), items):
         _field(ax, inst)
         ax.plot(inst.demo_points[:, 0], inst.demo_points[:, 1], "k--", lw=1.2, label="demonstration")
@@ -66,7 +58,6 @@ def plot_instantiations(items: Sequence[Any], path: str | os.PathLike[str], titl
     if title:
         fig.suptitle(title)
     _save(fig, path)
-    plt.close(fig)
 
 
 def plot_instantiation(inst: Any, path: str | os.PathLike[str], title: str = "") -> None:
@@ -78,8 +69,8 @@ def plot_cavity(result: Any, path: str | os.PathLike[str]) -> None:
     """Centre-line profiles against Ghia et al. (1982) and the final streamlines."""
     from ._cavity import GHIA_RE, ghia_table
 
-    plt = _figure()
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 4.5))
+    fig = new_figure(figsize=(10, 4.5))
+    a1, a2 = fig.subplots(1, 2)
     a1.plot(result.u, result.y, "b-", label="u(0.5, y)")
     a1.plot(result.v, result.x, "g-", label="v(x, 0.5) vs x")
     if int(result.re) == result.re and int(result.re) in GHIA_RE:
@@ -100,4 +91,3 @@ def plot_cavity(result: Any, path: str | os.PathLike[str]) -> None:
     a2.set_ylim(0, 1)
     a2.set_title("streamlines")
     _save(fig, path)
-    plt.close(fig)

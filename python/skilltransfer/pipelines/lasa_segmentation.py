@@ -15,6 +15,7 @@ from typing import Sequence
 import numpy as np
 
 from .._atomic import atomic_open, atomic_write_text
+from .._plotting import new_figure
 from ..datasets import lasa
 from ..plugins import get_registry
 
@@ -46,18 +47,14 @@ def run_lasa_segmentation(
     dict
         The summary written to ``summary.json``.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     params = segmenter_params if segmenter_params is not None else {"min_speed_m_s": 0.015, "min_path_length_m": 0.005}
     seg = get_registry().create("segmenters", segmenter, **params)
     t0 = time.perf_counter()
     summary: dict = {"job": "lasa_segmentation", "segmenter": segmenter, "params": params, "shapes": {}}
-    fig, axes = plt.subplots(1, len(shapes), figsize=(4 * len(shapes), 4), squeeze=False)
+    fig = new_figure(figsize=(4 * len(shapes), 4))
+    axes = fig.subplots(1, len(shapes), squeeze=False)
     for k, name in enumerate(shapes):
         if progress:
             print(f"[{k + 1}/{len(shapes)}] segmenting LASA shape {name}", file=sys.stderr, flush=True)
@@ -89,7 +86,6 @@ def run_lasa_segmentation(
     fig.tight_layout()
     with atomic_open(out / "segments.png", "wb") as fh:
         fig.savefig(fh, format="png", dpi=100)
-    plt.close(fig)
     summary["wall_time_s"] = time.perf_counter() - t0
     atomic_write_text(out / "summary.json", json.dumps(summary, indent=2))
     if progress:

@@ -8,6 +8,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .._atomic import atomic_open
+from .._plotting import new_figure
 from ..demonstration import Demonstration
 from ._decomposition import Decomposition
 from ._events import Event, filtered_speed
@@ -22,15 +23,6 @@ EVENT_STYLE = {
 }
 
 
-def _pyplot():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
 def _save(fig, path: pathlib.Path) -> None:
     with atomic_open(path, "wb") as fh:
         fig.savefig(fh, format="png", dpi=90)
@@ -39,9 +31,10 @@ def _save(fig, path: pathlib.Path) -> None:
 def plot_events(demo: Demonstration, smoothed: Demonstration, events: list[Event], path: pathlib.Path,
                 title: str = "") -> None:
     """Speed of every arm with its detected events, and the left path raw vs smoothed in 3-D."""
-    plt = _pyplot()
+    from matplotlib.lines import Line2D
+
     arms = demo.arm_names
-    fig = plt.figure(figsize=(15, 3.0 * len(arms)))
+    fig = new_figure(figsize=(15, 3.0 * len(arms)))
     gs = fig.add_gridspec(len(arms), 2, width_ratios=[1.6, 1])
     for r, name in enumerate(arms):
         ax = fig.add_subplot(gs[r, 0])
@@ -66,7 +59,7 @@ def plot_events(demo: Demonstration, smoothed: Demonstration, events: list[Event
             ax.plot([e.time], [top * 0.92], marker=m, color=c, ms=7, ls="none")
         ax.set_ylabel(f"{name}\nspeed [mm/s]")
         if r == 0:
-            handles = [plt.Line2D([], [], color=c, marker=m, ls="none", label=k) for k, (c, m) in EVENT_STYLE.items()]
+            handles = [Line2D([], [], color=c, marker=m, ls="none", label=k) for k, (c, m) in EVENT_STYLE.items()]
             ax.legend(handles=handles, ncol=6, fontsize=7, loc="upper left", bbox_to_anchor=(0, 1.25))
     ax.set_xlabel("time [s]")
     ax3 = fig.add_subplot(gs[:, 1], projection="3d")
@@ -89,15 +82,14 @@ def plot_events(demo: Demonstration, smoothed: Demonstration, events: list[Event
     fig.suptitle(title or "Detected events (Fig. 10)")
     fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
 
 
 def plot_segmentation(smoothed: Demonstration, dec: Decomposition, events: list[Event], path: pathlib.Path,
                       title: str = "") -> None:
     """Per arm: the smoothed coordinates over time, primitives shaded by tasklet, chunks grey."""
-    plt = _pyplot()
     arms = list(dec.chunks)
-    fig, axes = plt.subplots(len(arms), 1, figsize=(14, 2.6 * len(arms)), sharex=True, squeeze=False)
+    fig = new_figure(figsize=(14, 2.6 * len(arms)))
+    axes = fig.subplots(len(arms), 1, sharex=True, squeeze=False)
     colours = {tid: f"C{i}" for i, tid in enumerate(dec.primitives)}
     for ax, name in zip(axes[:, 0], arms):
         arm = smoothed[name]
@@ -124,14 +116,14 @@ def plot_segmentation(smoothed: Demonstration, dec: Decomposition, events: list[
     fig.suptitle(title or "Segmentation into tasklets (eqs. 3-5, Fig. 13)")
     fig.tight_layout()
     _save(fig, path)
-    plt.close(fig)
 
 
 def plot_instantiation(traj: Demonstration, schedule: Mapping[str, Mapping], nominal: Mapping[str, np.ndarray],
                        organ_demo: np.ndarray, organ_new: np.ndarray, path: pathlib.Path, title: str = "") -> None:
     """The instantiated multi-arm trajectory in 3-D with the nominal primitive shapes."""
-    plt = _pyplot()
-    fig = plt.figure(figsize=(13, 6))
+    from matplotlib.lines import Line2D
+
+    fig = new_figure(figsize=(13, 6))
     views = [(25, -60), (80, -90)]
     arm_col = {"left": "tab:blue", "right": "tab:red", "assistant": "tab:green"}
     for k, (elev, azim) in enumerate(views):
@@ -152,12 +144,11 @@ def plot_instantiation(traj: Demonstration, schedule: Mapping[str, Mapping], nom
         ax.set_xlabel("x [mm]")
         ax.set_ylabel("y [mm]")
         ax.set_zlabel("z [mm]")
-    handles = [plt.Line2D([], [], color=c, lw=2, label=f"{a} (thick: primitives)") for a, c in arm_col.items()]
-    handles += [plt.Line2D([], [], color="k", ls="--", label="ground-truth nominal shapes"),
-                plt.Line2D([], [], color="0.5", marker="x", ls="none", label="organ top (demos)"),
-                plt.Line2D([], [], color="k", marker="*", ls="none", label="organ top (new)")]
+    handles = [Line2D([], [], color=c, lw=2, label=f"{a} (thick: primitives)") for a, c in arm_col.items()]
+    handles += [Line2D([], [], color="k", ls="--", label="ground-truth nominal shapes"),
+                Line2D([], [], color="0.5", marker="x", ls="none", label="organ top (demos)"),
+                Line2D([], [], color="k", marker="*", ls="none", label="organ top (new)")]
     fig.legend(handles=handles, loc="lower center", ncol=6, fontsize=8)
     fig.suptitle(title or "Instantiated knot at the shifted organ")
     fig.tight_layout(rect=(0, 0.06, 1, 1))
     _save(fig, path)
-    plt.close(fig)

@@ -8,7 +8,6 @@ pybullet, checks clearances every tick and returns a JSON-serialisable report.
 
 from __future__ import annotations
 
-import io
 import json
 import pathlib
 import sys
@@ -18,6 +17,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from .._atomic import atomic_write_bytes, atomic_write_text
+from .._plotting import image_png_bytes, new_figure, png_bytes
 from ..validation import check_array, check_positive
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
@@ -272,19 +272,9 @@ def _report(demo, sim, arms, t, commanded, applied, measured, zone_c, pair_c, ja
     return rep
 
 
-def _png_bytes(fig) -> bytes:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110)
-    return buf.getvalue()
-
-
 def _clearance_plot(res: ExecutionResult) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, (ax, bx) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    fig = new_figure(figsize=(8, 6))
+    ax, bx = fig.subplots(2, 1, sharex=True)
     t = res.time - res.time[0]
     for k, z in enumerate(res.zone_names):
         line, = ax.plot(t, res.zone_clearance[:, :, k].min(axis=1) * 1e3, label=z)
@@ -302,25 +292,15 @@ def _clearance_plot(res: ExecutionResult) -> bytes:
     bx.set_yscale("symlog", linthresh=1.0)
     bx.legend(fontsize=7, ncol=3)
     fig.tight_layout()
-    data = _png_bytes(fig)
-    plt.close(fig)
-    return data
+    return png_bytes(fig, dpi=110)
 
 
 def _snapshot(res: ExecutionResult, scene: SurgicalScene) -> bytes:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     # Show the tick of least organ clearance (the most interesting moment).
     k = res.zone_names.index("organ") if "organ" in res.zone_names else 0
     i = int(np.argmin(res.zone_clearance[:, :, k].min(axis=1)))
     scene.set_tips({a: res.applied[a][i] for a in res.arms})
-    img = scene.render(800, 600)
-    buf = io.BytesIO()
-    plt.imsave(buf, img, format="png")
-    return buf.getvalue()
+    return image_png_bytes(scene.render(800, 600))
 
 
 def execute_trajectory(demo: Demonstration, *, scene: str = "four_arm",
@@ -387,11 +367,8 @@ def execute_trajectory(demo: Demonstration, *, scene: str = "four_arm",
         res.report["files"] = {"report": "report.json", "executed": "executed.npz",
                                "clearance_plot": "clearance.png", "snapshot": "snapshot.png"}
         if "endoscope" in res.arms:
-            import matplotlib.pyplot as plt
-
-            buf = io.BytesIO()
-            plt.imsave(buf, scene_obj.render_endoscope(640, 480), format="png")
-            atomic_write_bytes(out / "endoscope.png", buf.getvalue())
+            atomic_write_bytes(out / "endoscope.png",
+                               image_png_bytes(scene_obj.render_endoscope(640, 480)))
             res.report["files"]["endoscope_view"] = "endoscope.png"
         atomic_write_text(out / "report.json", json.dumps(res.report, indent=2) + "\n")
     finally:
