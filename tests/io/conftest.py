@@ -5,6 +5,7 @@ from __future__ import annotations
 import pathlib
 
 import numpy as np
+from skilltransfer.io import JIGSAWS_BLOCK_COLUMNS, JIGSAWS_COLUMNS, JIGSAWS_RATE_HZ
 
 
 def rotation_z(a: float) -> np.ndarray:
@@ -15,10 +16,10 @@ def rotation_z(a: float) -> np.ndarray:
 def kinematics_rows(n: int = 90, noise: float = 0.0, seed: int = 7) -> np.ndarray:
     """n frames at 30 Hz of four 19-column blocks; arm k moves on its own circle."""
     rng = np.random.default_rng(seed)
-    t = np.arange(n) / 30.0
-    rows = np.zeros((n, 76))
+    t = np.arange(n) / JIGSAWS_RATE_HZ
+    rows = np.zeros((n, JIGSAWS_COLUMNS))
     for k in range(4):
-        c = 19 * k
+        c = JIGSAWS_BLOCK_COLUMNS * k
         pos = np.column_stack([0.02 * np.cos(t + k), 0.02 * np.sin(t + k), 0.05 + 0.001 * k + 0 * t])
         rows[:, c:c + 3] = pos
         for i in range(n):

@@ -7,6 +7,16 @@ from skilltransfer import io
 from skilltransfer.errors import DataFormatError
 
 
+def test_format_constants_are_the_published_layout():
+    # Gao et al. 2014: 76 columns at 30 Hz, four 19-column blocks (master left, master right,
+    # slave left, slave right). The literals here and below are the oracle; code and fixtures
+    # use the constants of skilltransfer.io.
+    assert io.JIGSAWS_RATE_HZ == 30.0
+    assert io.JIGSAWS_BLOCK_COLUMNS == 19 and io.JIGSAWS_COLUMNS == 76
+    assert io.JIGSAWS_ARMS == {"master_left": 0, "master_right": 19, "left": 38, "right": 57}
+    assert list(io.JIGSAWS_ARMS) == ["master_left", "master_right", "left", "right"]
+
+
 def test_trial_with_transcription_and_meta(jigsaws, tmp_path):
     kin = jigsaws.write_trial(tmp_path)
     demo = io.load_demonstration(kin)

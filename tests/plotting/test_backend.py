@@ -17,6 +17,7 @@ import subprocess
 import sys
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
+MPL_NAMES = ("matplotlib", "mpl")
 
 _SCRIPT = r"""
 import json, pathlib, sys, types
@@ -94,7 +95,7 @@ def _offences(path: pathlib.Path) -> list[str]:
     for node in ast.walk(tree):
         if isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute):
             f = node.func
-            if f.attr == "use" and isinstance(f.value, ast.Name) and f.value.id in ("matplotlib", "mpl"):
+            if f.attr == "use" and isinstance(f.value, ast.Name) and f.value.id in MPL_NAMES:
                 found.append(f"{path}:{node.lineno}: matplotlib.use(...)")
         elif isinstance(node, ast.Import):
             found += [f"{path}:{node.lineno}: import {a.name}" for a in node.names

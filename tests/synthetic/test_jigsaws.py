@@ -7,10 +7,16 @@ import pytest
 from scipy.signal import butter, filtfilt
 from scipy.spatial.transform import Rotation
 from skilltransfer.errors import InvalidInputError
-from skilltransfer.io import load_jigsaws_meta, load_jigsaws_transcription, load_jigsaws_trial
+from skilltransfer.io import (
+    JIGSAWS_COLUMNS,
+    JIGSAWS_RATE_HZ,
+    load_jigsaws_meta,
+    load_jigsaws_transcription,
+    load_jigsaws_trial,
+)
 from skilltransfer.synthetic import generate_jigsaws_trial, read_jigsaws_kinematics
 
-RATE = 30.0
+RATE = JIGSAWS_RATE_HZ
 SEQUENCE = ["G1", "G12", "G13", "G14", "G15", "G12", "G13", "G14", "G15", "G11"]
 
 
@@ -36,7 +42,7 @@ def test_layout_and_columns(trials):
         assert paths["transcription"] == root / "transcriptions" / f"{name}.txt"
         assert paths["meta"] == root / "meta_file_Knot_Tying.txt"
         rows = paths["kinematics"].read_text().splitlines()
-        assert all(len(r.split()) == 76 for r in rows)
+        assert all(len(r.split()) == JIGSAWS_COLUMNS for r in rows)
         assert not list(root.rglob("*.tmp"))  # atomic writes leave nothing behind
     # experts are faster than novices
     n_e = len(out["E"][1]["kinematics"].read_text().splitlines())

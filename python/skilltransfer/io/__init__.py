@@ -15,6 +15,9 @@ from ..errors import DataFormatError
 from ._csv import load_demonstration_csv, save_demonstration_csv
 from ._jigsaws import (
     JIGSAWS_ARMS,
+    JIGSAWS_BLOCK_COLUMNS,
+    JIGSAWS_COLUMNS,
+    JIGSAWS_RATE_HZ,
     JigsawsMeta,
     load_jigsaws_kinematics,
     load_jigsaws_meta,
@@ -26,6 +29,9 @@ from ._npz import FORMAT_VERSION, load_demonstration_npz, save_demonstration
 __all__ = [
     "FORMAT_VERSION",
     "JIGSAWS_ARMS",
+    "JIGSAWS_BLOCK_COLUMNS",
+    "JIGSAWS_COLUMNS",
+    "JIGSAWS_RATE_HZ",
     "JigsawsMeta",
     "load_demonstration",
     "load_demonstration_csv",

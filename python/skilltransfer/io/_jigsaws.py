@@ -24,10 +24,20 @@ from ..errors import DataFormatError, InvalidInputError
 from ..labels import LabelTrack
 from ..rotations import nearest_rotation
 
+# The one definition of the kinematics format; the synthetic generator writes with these.
+#: Kinematics sample rate (the video frame rate) [Hz].
 JIGSAWS_RATE_HZ = 30.0
-JIGSAWS_COLUMNS = 76
-#: arm name -> first column of its 19-column block
-JIGSAWS_ARMS = {"master_left": 0, "master_right": 19, "left": 38, "right": 57}
+#: Columns of one arm's block: tip xyz, rotation (9, row-major), linear velocity, angular
+#: velocity, gripper angle.
+JIGSAWS_BLOCK_COLUMNS = 19
+#: arm name -> first column of its block, in file order (master-left, master-right,
+#: slave(PSM)-left, slave-right).
+JIGSAWS_ARMS = {
+    name: k * JIGSAWS_BLOCK_COLUMNS
+    for k, name in enumerate(("master_left", "master_right", "left", "right"))
+}
+#: Columns of a kinematics file (76).
+JIGSAWS_COLUMNS = len(JIGSAWS_ARMS) * JIGSAWS_BLOCK_COLUMNS
 # Rotations further than this from orthonormal are a corrupt file, not rounding.
 _MAX_ROTATION_CORRECTION = 0.1
 

@@ -1,7 +1,8 @@
 """Fixed world layout shared with the demonstration generators (z up, metres, table at z = 0).
 
-Do not change these numbers without changing the knot-tying demonstration generator: synthetic
-demonstrations are produced in exactly this frame.
+This is the one definition: the knot-tying demonstration generator (``skilltransfer.synthetic``)
+imports these numbers, so synthetic demonstrations are produced in exactly this frame; changing
+one changes the generated demonstrations (tests/synthetic/test_knot_regression.py will say so).
 """
 
 from __future__ import annotations

@@ -28,6 +28,7 @@ from scipy.spatial.transform import Rotation
 
 from .._atomic import atomic_write_text
 from ..errors import InvalidInputError
+from ..io._jigsaws import JIGSAWS_BLOCK_COLUMNS, JIGSAWS_COLUMNS, JIGSAWS_RATE_HZ
 from ._noise import Tremor, smooth_ramp, steering_motion, steering_widths
 
 __all__ = [
@@ -38,8 +39,6 @@ __all__ = [
     "KNOT_TYING_GESTURES",
 ]
 
-JIGSAWS_RATE_HZ = 30.0
-JIGSAWS_COLUMNS = 76
 #: Knot-tying gesture vocabulary of JIGSAWS.
 KNOT_TYING_GESTURES = {
     "G1": "Reaching for needle with right hand",
@@ -326,7 +325,7 @@ def read_jigsaws_kinematics(path: str | os.PathLike[str]) -> dict[str, Any]:
         raise InvalidInputError(f"{path}: expected {JIGSAWS_COLUMNS} columns, got {a.shape[1]}")
     out = {}
     for i, k in enumerate(("master_left", "master_right", "slave_left", "slave_right")):
-        b = a[:, 19 * i : 19 * (i + 1)]
+        b = a[:, JIGSAWS_BLOCK_COLUMNS * i : JIGSAWS_BLOCK_COLUMNS * (i + 1)]
         out[k] = {
             "position": b[:, 0:3],
             "rotation": b[:, 3:12].reshape(-1, 3, 3),

@@ -17,9 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from ..validation import check_array
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
+from ..sim._layout import TROCAR_POINTS, WORKSPACE_BOX, organ_frame_origin
+from ..validation import check_array
 from ._noise import Tremor, smooth_ramp, steering_motion, steering_widths
 
 __all__ = [
@@ -51,17 +52,13 @@ DEVIATIONS = (
     "helix_loop",
 )
 
+# The world layout is the simulated workcell's (skilltransfer.sim._layout), defined there once.
 #: Trocar (fulcrum) positions in the world frame [m]; instrument shafts pass through them.
-TROCARS = {
-    "left": np.array([-0.10, -0.08, 0.22]),
-    "right": np.array([0.10, -0.08, 0.22]),
-    "assistant": np.array([0.0, 0.12, 0.22]),
-}
+TROCARS = {arm: np.array(TROCAR_POINTS[arm]) for arm in ARMS}
 #: Knot site (organ frame origin) in the world frame [m]: the top of the organ ellipsoid.
-ORGAN_ORIGIN = np.array([0.0, 0.0, 0.08])
+ORGAN_ORIGIN = organ_frame_origin()
 #: Box the instrument tips stay inside [m] (world frame, default organ pose).
-WORKSPACE_MIN = np.array([-0.08, -0.08, 0.085])
-WORKSPACE_MAX = np.array([0.08, 0.08, 0.16])
+WORKSPACE_MIN, WORKSPACE_MAX = (np.array(corner) for corner in WORKSPACE_BOX)
 
 # --- nominal geometry, organ frame [m] -------------------------------------------------------
 _NEEDLE = np.array([-0.006, -0.004, 0.009])  # needle just above the tissue, left's start
