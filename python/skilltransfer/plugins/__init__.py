@@ -22,10 +22,13 @@ from .guidance import GuidanceLaw, SetpointSet, saturate
 from .kinds import KINDS, plugin_kind
 from .registry import PluginFailure, Registry, get, get_registry, missing_methods, names
 from .segmenter import Segment, Segmenter
-from .tasklet import Tasklet
+from .tasklet import Conditions, FeatureOutlier, Tasklet, ViaPoint
 
 __all__ = [
     "KINDS",
+    "Conditions",
+    "FeatureOutlier",
+    "ViaPoint",
     "GuidanceLaw",
     "PluginFailure",
     "Registry",
