@@ -202,8 +202,9 @@ def _plots(out, demo, model, table, task, results, err, t, perts, k_est) -> None
     a2.legend(fontsize=7)
     _save(fig, out / "paths.png")
 
-    # Fig. 6: force / torque over the insertion, with and without the twist (largest error).
-    i = int(np.argmax(np.linalg.norm(err, axis=1)))
+    # Fig. 6: force / torque over the insertion, with and without the twist, for the trial whose
+    # plain insertion met the largest force.
+    i = int(np.argmax(results["without_twist"].peak_axial_force_n))
     fig = Figure(figsize=(10, 7))
     ax = fig.subplots(3, 1, sharex=False)
     for name, style in (("without_twist", "-"), ("with_twist", "-")):
@@ -211,7 +212,8 @@ def _plots(out, demo, model, table, task, results, err, t, perts, k_est) -> None
         ax[0].plot(r.time, r.force[:, i, 2], style, label=f"{name.replace('_', ' ')}: F_z")
         ax[1].plot(r.time, np.linalg.norm(r.torque[:, i], axis=1), style, label=name.replace("_", " "))
     ax[0].set_ylabel("axial force [N]")
-    ax[0].set_title(f"insertion with lateral error {np.linalg.norm(err[i]) * 1e3:.2f} mm")
+    ax[0].set_title(f"insertion with lateral error {np.linalg.norm(err[i]) * 1e3:.2f} mm "
+                    f"(the plain insertion's worst trial)")
     ax[0].legend(fontsize=7)
     ax[1].set_ylabel("|torque| [N m]")
     ax[1].set_xlabel("time [s]")
