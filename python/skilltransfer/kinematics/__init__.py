@@ -5,6 +5,8 @@
   closed-form inverse and batched inverse for whole trajectories.
 - The dVRK-PSM-style arm about a trocar: :class:`PsmArm` (a KDL chain checked against the
   closed form).
+- The HEXA parallel robot (6-RUS): :class:`Hexa`, :class:`HexaGeometry`, closed-form inverse per
+  leg and Newton-Raphson forward kinematics (module :mod:`skilltransfer.kinematics.hexa`).
 
 Examples
 --------
@@ -28,6 +30,7 @@ from .._core.kinematics import (
     TrocarLimits,
     TrocarStatus,
 )
+from .hexa import Hexa, HexaGeometry, HexaNotConvergedError, HexaSolution, HexaUnreachableError
 
 __all__ = [
     "DHChain",
@@ -39,4 +42,9 @@ __all__ = [
     "TrocarLimitError",
     "TrocarLimits",
     "TrocarStatus",
+    "Hexa",
+    "HexaGeometry",
+    "HexaNotConvergedError",
+    "HexaSolution",
+    "HexaUnreachableError",
 ]
