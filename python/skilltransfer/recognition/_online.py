@@ -248,8 +248,10 @@ class TaskRecognizer:
             self._progress = float(np.argmin(d)) / max(len(d) - 1, 1)
         prev = self._prev.get(arm)
         v = np.zeros(3) if prev is None or t_s <= prev[0] else (x - prev[1]) / (t_s - prev[0])
-        # A shallow copy per extra arm: reset() below rebuilds its per-set caches.
-        law = self._laws.setdefault(arm, self.guidance if not self._laws else copy.copy(self.guidance))
+        law = self._laws.get(arm)
+        if law is None:
+            # A shallow copy per extra arm: reset() below rebuilds its per-set caches.
+            law = self._laws[arm] = self.guidance if not self._laws else copy.copy(self.guidance)
         if self._law_set.get(arm) is not sps:
             law.reset(sps)
             self._law_set[arm] = sps
