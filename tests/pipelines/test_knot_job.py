@@ -104,7 +104,7 @@ def test_simulation_hooks_are_used_when_available(tmp_path, monkeypatch):
         planned.append((arm, scene))
         assert max_time_s == 5.0  # the wall-clock search budget, independent of the section
         assert organ_position == pytest.approx((0.03, 0.01, 0.04)) and rate_hz == 150.0
-        t = np.linspace(0.0, min(0.5, max_time_s), 20)
+        t = np.linspace(0.0, 0.1, 20)  # a quick straight move, shorter than any chunk section
         return t, start + (t / t[-1])[:, None] * (goal - start)
 
     def execute_trajectory(demo, *, scene, organ_position, rate_hz, out_dir):
