@@ -1,0 +1,228 @@
+"""Incremental sparse-spectrum Gaussian-process regression (I-SSGPR, Gijsberts & Metta 2013).
+
+The squared-exponential kernel k(x, x') = sf^2 exp(-|(x - x') / ell|^2 / 2) is approximated by
+D random Fourier frequencies omega_i ~ N(0, diag(ell^-2)) (Rahimi & Recht; Lazaro-Gredilla's
+sparse spectrum): phi(x) = sf / sqrt(D) [cos(Omega x), sin(Omega x)], so that
+phi(x)^T phi(x') -> k(x, x') as D grows. Bayesian linear regression on phi with noise sn^2:
+
+    A = sn^2 I + sum phi phi^T = R^T R,   b = sum phi y^T,
+    mean(x) = phi(x)^T A^-1 b,   var(x) = sn^2 (1 + phi(x)^T A^-1 phi(x)).
+
+Each new sample is a rank-1 update of the upper Cholesky factor R (O(D^2), numerically stable;
+the paper's per-sample update) and of b. An optional forgetting factor 0 < lam <= 1 scales the
+old information (A <- lam A + phi phi^T) so the model tracks a drifting plant (the loose cables
+of the soft-arm paper); lam = 1 is the paper's method.
+
+Python rather than C++: the per-sample update is a closed-form O(D^2) rank-1 update in a few
+vectorised numpy calls (see :func:`cholesky_rank1_update`); ``benchmarks/bench_promp.py``
+measures it per sample and the control rate it supports.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.linalg import solve_triangular
+
+from ..errors import InvalidInputError
+
+__all__ = ["ISSGPR", "cholesky_rank1_update", "cholesky_rank1_update_givens"]
+
+
+def cholesky_rank1_update(R: np.ndarray, x: np.ndarray) -> None:
+    """In place: upper-triangular R with R^T R = A becomes the factor of A + x x^T.
+
+    With p = R^-T x, A + x x^T = R^T (I + p p^T) R, and the Cholesky factor of I + p p^T has the
+    closed form M = diag(d) + tril(p beta^T, -1), t_i = 1 + sum_{k<=i} p_k^2,
+    d_i = sqrt(t_i / t_(i-1)), beta_j = p_j / (d_j t_(j-1)) (Seeger 2004, "Low rank updates for
+    the Cholesky decomposition"). So R' = M^T R = diag(d) R + beta_j * sum_{i>j} p_i R[i, :],
+    a reverse cumulative sum: O(n^2) in a handful of vectorised numpy calls instead of a Python
+    loop of n Givens rotations (:func:`cholesky_rank1_update_givens`, the reference the tests
+    compare it with), about 10x faster at n = 200.
+
+    Parameters
+    ----------
+    R : ndarray, shape (n, n), upper triangular, positive diagonal (modified)
+    x : ndarray, shape (n,)
+    """
+    p = solve_triangular(R, x, trans="T", lower=False, check_finite=False)
+    t = 1.0 + np.cumsum(p * p)
+    t_prev = np.concatenate(([1.0], t[:-1]))
+    d = np.sqrt(t / t_prev)
+    beta = p / (d * t_prev)
+    PR = p[:, None] * R
+    C = np.cumsum(PR[::-1], axis=0)[::-1]  # C[j] = sum_{i>=j} p_i R[i]
+    R *= d[:, None]
+    R[:-1] += beta[:-1, None] * C[1:]
+
+
+def cholesky_rank1_update_givens(R: np.ndarray, x: np.ndarray) -> None:
+    """Reference rank-1 update by n Givens rotations (in place, same contract)."""
+    x = np.array(x, dtype=float)
+    n = len(x)
+    for k in range(n):
+        rkk = R[k, k]
+        r = np.hypot(rkk, x[k])
+        c = r / rkk
+        s = x[k] / rkk
+        R[k, k] = r
+        if k + 1 < n:
+            row = R[k, k + 1:]
+            row += s * x[k + 1:]
+            row /= c
+            xk = x[k + 1:]
+            xk *= c
+            xk -= s * row
+
+
+class ISSGPR:
+    """Sparse-spectrum GP regression with per-sample updates, multi-output.
+
+    Parameters
+    ----------
+    n_features : int
+        Number of random frequencies D (the model has 2D trigonometric features).
+    lengthscales : float or ndarray, shape (n_in,)
+        Kernel length-scales ell, in input units.
+    signal_std : float
+        sf, output units.
+    noise_std : float
+        sn, output units.
+    forgetting : float
+        lam in (0, 1]; 1 keeps every sample with equal weight (the paper's method).
+    seed : int
+        Seed of the frequency draw.
+
+    Attributes
+    ----------
+    omega_ : ndarray, shape (D, n_in)
+    R_ : ndarray, shape (2D, 2D)
+    b_ : ndarray, shape (2D, n_out)
+    n_samples_ : int
+    """
+
+    def __init__(self, n_features: int = 100, lengthscales: float | np.ndarray = 1.0, signal_std: float = 1.0,
+                 noise_std: float = 0.1, forgetting: float = 1.0, seed: int = 0) -> None:
+        if int(n_features) != n_features or n_features < 1:
+            raise InvalidInputError(f"n_features must be an integer >= 1, got {n_features!r}")
+        ls = np.atleast_1d(np.asarray(lengthscales, dtype=float))
+        if not np.all(ls > 0) or not np.all(np.isfinite(ls)):
+            raise InvalidInputError(f"lengthscales must be finite and > 0, got {lengthscales!r}")
+        if not signal_std > 0 or not noise_std > 0:
+            raise InvalidInputError(f"signal_std and noise_std must be > 0, got {signal_std!r}, {noise_std!r}")
+        if not 0.0 < forgetting <= 1.0:
+            raise InvalidInputError(f"forgetting must be in (0, 1], got {forgetting!r}")
+        self.n_features = int(n_features)
+        self.lengthscales = ls
+        self.signal_std = float(signal_std)
+        self.noise_std = float(noise_std)
+        self.forgetting = float(forgetting)
+        self.seed = int(seed)
+
+    def _init(self, n_in: int, n_out: int) -> None:
+        ls = np.broadcast_to(self.lengthscales, (n_in,)) if self.lengthscales.size == 1 else self.lengthscales
+        if ls.shape != (n_in,):
+            raise InvalidInputError(f"lengthscales has {ls.size} entries for {n_in} inputs")
+        rng = np.random.default_rng(self.seed)
+        self.omega_ = rng.standard_normal((self.n_features, n_in)) / ls[None, :]
+        m = 2 * self.n_features
+        self.R_ = self.noise_std * np.eye(m)
+        self.b_ = np.zeros((m, n_out))
+        self.n_samples_ = 0
+        self._scale = self.signal_std / np.sqrt(self.n_features)
+
+    def features(self, X: np.ndarray) -> np.ndarray:
+        """phi(X), shape (k, 2D)."""
+        P = np.atleast_2d(X) @ self.omega_.T
+        return self._scale * np.hstack([np.cos(P), np.sin(P)])
+
+    def _check(self, X: np.ndarray, Y: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        X = np.atleast_2d(np.asarray(X, dtype=float))
+        if not np.all(np.isfinite(X)):
+            raise InvalidInputError("I-SSGPR inputs must be finite")
+        if Y is None:
+            return X, None
+        Y = np.asarray(Y, dtype=float)
+        Y = Y.reshape(len(X), -1) if Y.ndim <= 1 else Y
+        if len(Y) != len(X) or not np.all(np.isfinite(Y)):
+            raise InvalidInputError(f"I-SSGPR targets must be finite with {len(X)} rows, got shape {Y.shape}")
+        return X, Y
+
+    def fit(self, X: np.ndarray, Y: np.ndarray) -> ISSGPR:
+        """Offline training on a batch (resets the model); returns self.
+
+        Equivalent to ``partial_fit`` sample by sample with ``forgetting = 1`` but computed as
+        one Cholesky factorisation.
+        """
+        X, Y = self._check(X, Y)
+        self._init(X.shape[1], Y.shape[1])
+        Phi = self.features(X)
+        A = Phi.T @ Phi + self.noise_std**2 * np.eye(Phi.shape[1])
+        self.R_ = np.linalg.cholesky(A).T
+        self.b_ = Phi.T @ Y
+        self.n_samples_ = len(X)
+        self._w = None
+        return self
+
+    def partial_fit(self, x: np.ndarray, y: np.ndarray) -> ISSGPR:
+        """Add samples one by one (rank-1 update each); returns self."""
+        X, Y = self._check(x, y)
+        if not hasattr(self, "R_"):
+            self._init(X.shape[1], Y.shape[1])
+        if X.shape[1] != self.omega_.shape[1] or Y.shape[1] != self.b_.shape[1]:
+            raise InvalidInputError(f"sample has {X.shape[1]} inputs / {Y.shape[1]} outputs, model "
+                                    f"has {self.omega_.shape[1]} / {self.b_.shape[1]}")
+        Phi = self.features(X)
+        lam = self.forgetting
+        for phi, yk in zip(Phi, Y):
+            if lam < 1.0:
+                # Forget: A <- lam A, b <- lam b (the prior term decays with the data).
+                self.R_ *= np.sqrt(lam)
+                self.b_ *= lam
+            cholesky_rank1_update(self.R_, phi)
+            self.b_ += np.outer(phi, yk)
+        self.n_samples_ += len(X)
+        self._w = None
+        return self
+
+    def _weights(self) -> np.ndarray:
+        if getattr(self, "_w", None) is None:
+            z = solve_triangular(self.R_, self.b_, trans="T", lower=False)
+            self._w = solve_triangular(self.R_, z, lower=False)
+        return self._w
+
+    def predict(self, X: np.ndarray, return_var: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
+        """Predictive mean, shape (k, n_out), and with ``return_var`` the variance, shape (k,)
+        (the same for every output: they share the kernel and noise)."""
+        if not hasattr(self, "R_"):
+            raise InvalidInputError("I-SSGPR is not trained: call fit() or partial_fit() first")
+        X, _ = self._check(X)
+        if X.shape[1] != self.omega_.shape[1]:
+            raise InvalidInputError(f"inputs have {X.shape[1]} columns, model expects {self.omega_.shape[1]}")
+        Phi = self.features(X)
+        mean = Phi @ self._weights()
+        if not return_var:
+            return mean
+        V = solve_triangular(self.R_, Phi.T, trans="T", lower=False)
+        var = self.noise_std**2 * (1.0 + np.sum(V * V, axis=0))
+        return mean, var
+
+    # -- storage --------------------------------------------------------------------------------
+    def params(self) -> dict:
+        return {"n_features": self.n_features, "lengthscales": self.lengthscales.tolist(),
+                "signal_std": self.signal_std, "noise_std": self.noise_std,
+                "forgetting": self.forgetting, "seed": self.seed}
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {"omega": self.omega_, "R": self.R_, "b": self.b_, "n_samples": np.asarray(self.n_samples_)}
+
+    @classmethod
+    def from_arrays(cls, params: dict, arrays: dict[str, np.ndarray]) -> ISSGPR:
+        m = cls(params["n_features"], np.asarray(params["lengthscales"]), params["signal_std"],
+                params["noise_std"], params["forgetting"], params["seed"])
+        m.omega_ = np.asarray(arrays["omega"], dtype=float)
+        m.R_ = np.array(arrays["R"], dtype=float)
+        m.b_ = np.array(arrays["b"], dtype=float)
+        m.n_samples_ = int(arrays["n_samples"])
+        m._scale = m.signal_std / np.sqrt(m.n_features)
+        m._w = None
+        return m

@@ -1,0 +1,267 @@
+"""Path segmentation into linear pieces and the conditioning points (soft-arm paper, III-B/C).
+
+Change Point Test (Byrne, Noser, Bates & Jupp 2009, the paper's ref. [24]), topology-based: the
+planar path (z ignored) is resampled at equal arc-length steps, so that only the direction of
+travel matters. At each candidate point k the window of q steps before and q steps after is
+scored by the straight-line-distance (SLD) statistic
+
+    T_k = |sum of the q steps before| + |sum of the q steps after| - |sum of all 2q steps|,
+
+which is 0 on a straight line and grows with the change of direction at k. Under the null
+hypothesis of no change at k the 2q steps are exchangeable, so T_k is compared with its values
+over random permutations of the window's steps; p_k = (1 + #{T_perm >= T_k}) / (1 + n_perm). Points
+with p_k <= alpha are significant; the peak rule keeps, of each run of significant points (and
+of peaks closer than q steps), the one with the largest statistic.
+
+Conditioning points (III-C): the path's end points and the change points, plus intermediate
+points wherever two consecutive ones are farther apart than h_max, plus the two corner points
+p_CS and p_CE on the border of W_sub where the motion starts and stops at rest (III-B).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InvalidInputError
+
+__all__ = ["change_point_test", "ConditioningPoints", "conditioning_points", "resample_arclength",
+           "insert_intermediate", "nearest_border_point"]
+
+
+def resample_arclength(points: np.ndarray, spacing: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Resample a path at equal arc-length ``spacing``.
+
+    Returns
+    -------
+    resampled : ndarray, shape (m, d)
+    s_new : ndarray, shape (m,)
+        Arc length of each resampled point.
+    s_orig : ndarray, shape (n,)
+        Arc length of each original sample.
+    """
+    p = np.asarray(points, dtype=float)
+    seg = np.linalg.norm(np.diff(p, axis=0), axis=1)
+    s = np.concatenate(([0.0], np.cumsum(seg)))
+    if s[-1] <= 0:
+        raise InvalidInputError("path has zero length")
+    keep = np.concatenate(([True], seg > 0))
+    s_u, p_u = s[keep], p[keep]
+    s_new = np.arange(0.0, s[-1] + 1e-12, spacing)
+    out = np.stack([np.interp(s_new, s_u, p_u[:, j]) for j in range(p.shape[1])], axis=1)
+    return out, s_new, s
+
+
+def change_point_test(xy: np.ndarray, q: int = 8, alpha: float = 0.01, n_permutations: int = 199,
+                      spacing: float | None = None, seed: int = 0) -> dict:
+    """Change points of a planar path by the CPT (see the module docstring).
+
+    Parameters
+    ----------
+    xy : ndarray, shape (n, 2+)
+        Path; only the first two columns are used.
+    q : int
+        Half-window, in resampled steps.
+    alpha : float
+        Significance level.
+    n_permutations : int
+        Random permutations per candidate.
+    spacing : float, optional
+        Resampling step [m]; default path length / 200.
+    seed : int
+        Seed of the permutations.
+
+    Returns
+    -------
+    dict
+        ``indices`` (change points as indices into ``xy``), ``statistic``, ``p_value`` and
+        ``arclength`` of the resampled path, ``resampled_indices``.
+    """
+    p = np.asarray(xy, dtype=float)
+    if p.ndim != 2 or p.shape[1] < 2 or len(p) < 3 or not np.all(np.isfinite(p)):
+        raise InvalidInputError(f"path must be finite with shape (n >= 3, >= 2), got {p.shape}")
+    if int(q) != q or q < 2:
+        raise InvalidInputError(f"q must be an integer >= 2, got {q!r}")
+    if not 0 < alpha < 1:
+        raise InvalidInputError(f"alpha must be in (0, 1), got {alpha!r}")
+    p = p[:, :2]
+    length = float(np.sum(np.linalg.norm(np.diff(p, axis=0), axis=1)))
+    if length <= 0:
+        raise InvalidInputError("path has zero length")
+    ds = length / 200.0 if spacing is None else float(spacing)
+    P, s_new, s_orig = resample_arclength(p, ds)
+    S = np.diff(P, axis=0)
+    m = len(S)
+    q = int(q)
+    stat = np.zeros(len(P))
+    pval = np.ones(len(P))
+    if m >= 2 * q:
+        ks = np.arange(q, m - q + 1)  # point k sits between step k-1 and step k
+        idx = ks[:, None] + np.arange(-q, q)[None, :]
+        W = S[idx]  # (nk, 2q, 2)
+        total = np.linalg.norm(W.sum(axis=1), axis=1)
+        T = np.linalg.norm(W[:, :q].sum(axis=1), axis=1) + np.linalg.norm(W[:, q:].sum(axis=1), axis=1) - total
+        rng = np.random.default_rng(seed)
+        perms = np.argsort(rng.random((int(n_permutations), 2 * q)), axis=1)
+        first = perms[:, :q]
+        # Sums over the first half of each permutation; the second half is total - first.
+        A = W[:, first].sum(axis=2)  # (nk, P, 2)
+        Wsum = W.sum(axis=1)[:, None, :]
+        Tp = np.linalg.norm(A, axis=2) + np.linalg.norm(Wsum - A, axis=2) - total[:, None]
+        eps = 1e-12 * ds
+        pv = (1.0 + np.sum(Tp >= T[:, None] - eps, axis=1)) / (1.0 + n_permutations)
+        stat[ks] = T
+        pval[ks] = pv
+    sig = (pval <= alpha) & (stat > 1e-9 * ds)
+    peaks: list[int] = []
+    k = 0
+    while k < len(sig):
+        if sig[k]:
+            j = k
+            while j + 1 < len(sig) and sig[j + 1]:
+                j += 1
+            best = k + int(np.argmax(stat[k:j + 1]))
+            if peaks and best - peaks[-1] < q:
+                if stat[best] > stat[peaks[-1]]:
+                    peaks[-1] = best
+            else:
+                peaks.append(best)
+            k = j + 1
+        else:
+            k += 1
+    # Back to the original samples: the sample nearest in arc length.
+    orig = [int(np.argmin(np.abs(s_orig - s_new[i]))) for i in peaks]
+    return {"indices": np.asarray(orig, dtype=int), "resampled_indices": np.asarray(peaks, dtype=int),
+            "statistic": stat, "p_value": pval, "arclength": s_new}
+
+
+def insert_intermediate(points: np.ndarray, h_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Insert evenly spaced points between consecutive points farther apart than ``h_max``.
+
+    Returns the new points and a boolean mask of the inserted ones.
+    """
+    P = np.asarray(points, dtype=float)
+    if not h_max > 0:
+        raise InvalidInputError(f"h_max must be > 0, got {h_max!r}")
+    out, inserted = [P[0]], [False]
+    for a, b in zip(P[:-1], P[1:]):
+        n = int(np.ceil(np.linalg.norm(b[:2] - a[:2]) / h_max))
+        for j in range(1, n):
+            out.append(a + (b - a) * j / n)
+            inserted.append(True)
+        out.append(b)
+        inserted.append(False)
+    return np.asarray(out), np.asarray(inserted)
+
+
+def nearest_border_point(p: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The point on the border of the rectangle [lo, hi] (xy) nearest to ``p`` (xy)."""
+    p = np.clip(np.asarray(p, dtype=float)[:2], lo, hi)
+    d = np.array([p[0] - lo[0], hi[0] - p[0], p[1] - lo[1], hi[1] - p[1]])
+    k = int(np.argmin(d))
+    q = p.copy()
+    q[k // 2] = lo[k // 2] if k % 2 == 0 else hi[k // 2]
+    return q
+
+
+@dataclass(frozen=True)
+class ConditioningPoints:
+    """The set S_CP of a demonstration, in path order.
+
+    Attributes
+    ----------
+    xy : ndarray, shape (m, 2)
+        Positions [m].
+    velocity : ndarray, shape (m, 2)
+        Hand velocity at each point [m/s] (0 at the corners).
+    time : ndarray, shape (m,)
+        When the hand passed each point, on a clock whose 0 is the start at p_CS [s].
+    kind : tuple of str
+        "corner_start", "end", "change", "intermediate", "corner_end" per point.
+    """
+
+    xy: np.ndarray
+    velocity: np.ndarray
+    time: np.ndarray
+    kind: tuple[str, ...]
+
+    def __len__(self) -> int:
+        return len(self.xy)
+
+
+def conditioning_points(xy: np.ndarray, time: np.ndarray, change_indices: np.ndarray, h_max: float,
+                        lo: np.ndarray, hi: np.ndarray, corner_speed: float | None = None) -> ConditioningPoints:
+    """Assemble S_CP from a (scaled) hand path and its change points.
+
+    Parameters
+    ----------
+    xy : ndarray, shape (n, 2)
+        Hand path inside W_sub [m].
+    time : ndarray, shape (n,)
+        Its clock [s].
+    change_indices : ndarray of int
+        Change points (indices into ``xy``).
+    h_max : float
+        Largest distance between consecutive points [m].
+    lo, hi : ndarray, shape (2,)
+        Corners of W_sub.
+    corner_speed : float, optional
+        Mean speed [m/s] for the legs from p_CS to the first point and from the last point to
+        p_CE (default: the hand's mean speed); sets the time of those legs (x 1.875 for a
+        rest-to-motion leg whose mean speed is that).
+
+    Returns
+    -------
+    ConditioningPoints
+    """
+    xy = np.asarray(xy, dtype=float)[:, :2]
+    t = np.asarray(time, dtype=float)
+    idx = sorted({0, len(xy) - 1, *[int(i) for i in change_indices if 0 < i < len(xy) - 1]})
+    base = xy[idx]
+    pts, inserted = insert_intermediate(base, h_max)
+    # Where each point lies along the path (arc length), to read its time and velocity.
+    s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(xy, axis=0), axis=1))))
+    s_base = s[idx]
+    s_pts, j = [], 0
+    for k, ins in enumerate(inserted):
+        if not ins:
+            s_pts.append(s_base[j])
+            j += 1
+        else:
+            s_pts.append(np.nan)
+    s_pts = np.asarray(s_pts)
+    # Inserted points: arc length by linear interpolation between their neighbours.
+    for k in np.flatnonzero(inserted):
+        a = k - 1
+        while inserted[a]:
+            a -= 1
+        b = k + 1
+        while inserted[b]:
+            b += 1
+        s_pts[k] = s_pts[a] + (s_pts[b] - s_pts[a]) * (k - a) / (b - a)
+    t_pts = np.interp(s_pts, s, t)
+    vel_path = np.gradient(xy, t, axis=0)
+    vel = np.stack([np.interp(t_pts, t, vel_path[:, d]) for d in range(2)], axis=1)
+    pts_proj = np.stack([np.interp(s_pts, s, xy[:, d]) for d in range(2)], axis=1)
+    pts = np.where(inserted[:, None], pts_proj, pts)  # intermediate points on the path itself
+    kinds = []
+    for k, ins in enumerate(inserted):
+        if ins:
+            kinds.append("intermediate")
+        elif k == 0 or k == len(inserted) - 1:
+            kinds.append("end")
+        else:
+            kinds.append("change")
+    p_cs = nearest_border_point(pts[0], lo, hi)
+    p_ce = nearest_border_point(pts[-1], lo, hi)
+    v = float(s[-1] / (t[-1] - t[0])) if corner_speed is None else float(corner_speed)
+    lead_in = max(1.875 * np.linalg.norm(pts[0] - p_cs) / v, 0.5)
+    lead_out = max(1.875 * np.linalg.norm(pts[-1] - p_ce) / v, 0.5)
+    t_all = np.concatenate(([0.0], t_pts - t[0] + lead_in, [t_pts[-1] - t[0] + lead_in + lead_out]))
+    return ConditioningPoints(
+        xy=np.vstack([p_cs, pts, p_ce]),
+        velocity=np.vstack([np.zeros(2), vel, np.zeros(2)]),
+        time=t_all,
+        kind=("corner_start", *kinds, "corner_end"),
+    )
