@@ -24,8 +24,16 @@ def _fluid_factory(args: argparse.Namespace) -> Callable[..., Any]:
     return lambda pos, t: fluid_method(pos, t, config=config, rate_hz=args.rate)
 
 
+def _promp_factory(args: argparse.Namespace) -> Callable[..., Any]:
+    from ..datasets import lasa
+    from ..pipelines.promp_lasa import promp_lasa_method
+
+    return promp_lasa_method(lasa(args.shape), rate_hz=args.rate)
+
+
 METHODS: dict[str, tuple[str, Callable[[argparse.Namespace], Callable[..., Any]]]] = {
     "fluid": ("fluid-simulation instantiation (MAC solver, stirring, outflow)", _fluid_factory),
+    "promp": ("ProMP trained on the other six demonstrations, conditioned on start and goal", _promp_factory),
 }
 
 

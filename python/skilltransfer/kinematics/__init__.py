@@ -5,6 +5,8 @@
   closed-form inverse and batched inverse for whole trajectories.
 - The dVRK-PSM-style arm about a trocar: :class:`PsmArm` (a KDL chain checked against the
   closed form).
+- The two-module tendon-driven soft continuum arm (piecewise constant curvature, tendon slack
+  and bias): :class:`SoftArm`, :class:`SoftArmGeometry` (pure numpy).
 
 Examples
 --------
@@ -28,6 +30,7 @@ from .._core.kinematics import (
     TrocarLimits,
     TrocarStatus,
 )
+from .soft_arm import SoftArm, SoftArmGeometry
 
 __all__ = [
     "DHChain",
@@ -35,6 +38,8 @@ __all__ = [
     "DHRow",
     "JointType",
     "PsmArm",
+    "SoftArm",
+    "SoftArmGeometry",
     "Trocar",
     "TrocarLimitError",
     "TrocarLimits",

@@ -163,15 +163,22 @@ class ISSGPR:
         self._w = None
         return self
 
-    def partial_fit(self, x: np.ndarray, y: np.ndarray) -> ISSGPR:
-        """Add samples one by one (rank-1 update each); returns self."""
+    def partial_fit(self, x: np.ndarray, y: np.ndarray, sample_weight: float = 1.0) -> ISSGPR:
+        """Add samples one by one (rank-1 update each); returns self.
+
+        ``sample_weight`` w > 0 counts each sample w times (its noise variance is sn^2 / w):
+        a way to let fresh samples of a changed plant outweigh the offline data.
+        """
+        if not sample_weight > 0:
+            raise InvalidInputError(f"sample_weight must be > 0, got {sample_weight!r}")
         X, Y = self._check(x, y)
         if not hasattr(self, "R_"):
             self._init(X.shape[1], Y.shape[1])
         if X.shape[1] != self.omega_.shape[1] or Y.shape[1] != self.b_.shape[1]:
             raise InvalidInputError(f"sample has {X.shape[1]} inputs / {Y.shape[1]} outputs, model "
                                     f"has {self.omega_.shape[1]} / {self.b_.shape[1]}")
-        Phi = self.features(X)
+        Phi = self.features(X) * np.sqrt(sample_weight)
+        Y = Y * np.sqrt(sample_weight)
         lam = self.forgetting
         for phi, yk in zip(Phi, Y):
             if lam < 1.0:

@@ -189,7 +189,7 @@ class ProMP:
         return self._set(mean.copy(), cov.copy(), duration)
 
     def _copy_with(self, mean: np.ndarray, cov: np.ndarray, duration: float) -> ProMP:
-        out = ProMP(self.n_dims, self.n_basis, self.basis.overlap, self.ridge, self.cov_reg, self.dim_names)
+        out = type(self)(self.n_dims, self.n_basis, self.basis.overlap, self.ridge, self.cov_reg, self.dim_names)
         out.weights_ = getattr(self, "weights_", np.empty((0, self.n_weights)))
         return out._set(mean, cov, duration)
 

@@ -10,7 +10,9 @@ scored by the straight-line-distance (SLD) statistic
 which is 0 on a straight line and grows with the change of direction at k. Under the null
 hypothesis of no change at k the 2q steps are exchangeable, so T_k is compared with its values
 over random permutations of the window's steps; p_k = (1 + #{T_perm >= T_k}) / (1 + n_perm). Points
-with p_k <= alpha are significant; the peak rule keeps, of each run of significant points (and
+with p_k <= alpha are significant, provided the heading turns by at least ``min_turn_deg`` between
+the two halves (an effect-size floor added here: on a long noisy path a per-point test at level
+alpha otherwise flags about alpha x n points by chance); the peak rule keeps, of each run of significant points (and
 of peaks closer than q steps), the one with the largest statistic.
 
 Conditioning points (III-C): the path's end points and the change points, plus intermediate
@@ -54,7 +56,7 @@ def resample_arclength(points: np.ndarray, spacing: float) -> tuple[np.ndarray, 
 
 
 def change_point_test(xy: np.ndarray, q: int = 8, alpha: float = 0.01, n_permutations: int = 199,
-                      spacing: float | None = None, seed: int = 0) -> dict:
+                      spacing: float | None = None, seed: int = 0, min_turn_deg: float = 15.0) -> dict:
     """Change points of a planar path by the CPT (see the module docstring).
 
     Parameters
@@ -71,6 +73,8 @@ def change_point_test(xy: np.ndarray, q: int = 8, alpha: float = 0.01, n_permuta
         Resampling step [m]; default path length / 200.
     seed : int
         Seed of the permutations.
+    min_turn_deg : float
+        Smallest change of heading between the two half-windows that counts [deg].
 
     Returns
     -------
@@ -96,6 +100,7 @@ def change_point_test(xy: np.ndarray, q: int = 8, alpha: float = 0.01, n_permuta
     q = int(q)
     stat = np.zeros(len(P))
     pval = np.ones(len(P))
+    turn = np.zeros(len(P))
     if m >= 2 * q:
         ks = np.arange(q, m - q + 1)  # point k sits between step k-1 and step k
         idx = ks[:, None] + np.arange(-q, q)[None, :]
@@ -113,7 +118,10 @@ def change_point_test(xy: np.ndarray, q: int = 8, alpha: float = 0.01, n_permuta
         pv = (1.0 + np.sum(Tp >= T[:, None] - eps, axis=1)) / (1.0 + n_permutations)
         stat[ks] = T
         pval[ks] = pv
-    sig = (pval <= alpha) & (stat > 1e-9 * ds)
+        a_, b_ = W[:, :q].sum(axis=1), W[:, q:].sum(axis=1)
+        cosang = np.sum(a_ * b_, axis=1) / np.maximum(np.linalg.norm(a_, axis=1) * np.linalg.norm(b_, axis=1), 1e-300)
+        turn[ks] = np.degrees(np.arccos(np.clip(cosang, -1.0, 1.0)))
+    sig = (pval <= alpha) & (stat > 1e-9 * ds) & (turn >= min_turn_deg)
     peaks: list[int] = []
     k = 0
     while k < len(sig):
@@ -133,7 +141,7 @@ def change_point_test(xy: np.ndarray, q: int = 8, alpha: float = 0.01, n_permuta
     # Back to the original samples: the sample nearest in arc length.
     orig = [int(np.argmin(np.abs(s_orig - s_new[i]))) for i in peaks]
     return {"indices": np.asarray(orig, dtype=int), "resampled_indices": np.asarray(peaks, dtype=int),
-            "statistic": stat, "p_value": pval, "arclength": s_new}
+            "statistic": stat, "p_value": pval, "turn_deg": turn, "arclength": s_new}
 
 
 def insert_intermediate(points: np.ndarray, h_max: float) -> tuple[np.ndarray, np.ndarray]:

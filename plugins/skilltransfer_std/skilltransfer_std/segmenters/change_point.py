@@ -1,0 +1,90 @@
+"""Change Point Test segmentation of movement paths (Byrne et al. 2009; soft-arm paper III-C).
+
+Splits a path into linear pieces where its direction changes significantly (straight-line
+distance statistic against random permutations, significance ``alpha``, half-window ``q``,
+peak rule; see :func:`skilltransfer.primitives.change_point_test`), then optionally inserts
+intermediate boundaries where two consecutive ones are farther apart than ``h_max_m``. The
+corner points p_CS / p_CE on the border of W_sub are not samples of the recording; they are
+added by :func:`skilltransfer.primitives.conditioning_points`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skilltransfer import ArmRecording
+from skilltransfer.errors import InvalidInputError
+from skilltransfer.plugins import Segment, Segmenter
+from skilltransfer.primitives import change_point_test
+
+
+def _segments_from_boundaries(arm: ArmRecording, bounds: list[int], kinds: dict[int, str]) -> list[Segment]:
+    out = []
+    pos = arm.position[:, :2]
+    for a, b in zip(bounds[:-1], bounds[1:]):
+        d = pos[b] - pos[a]
+        out.append(Segment(int(a), int(b) + 1 if b == bounds[-1] else int(b), float(arm.time[a]), float(arm.time[b]),
+                           "linear", {"direction_rad": float(np.arctan2(d[1], d[0])),
+                                      "length_m": float(np.linalg.norm(d)),
+                                      "start_kind": kinds.get(a, "end")}))
+    return out
+
+
+class ChangePointSegmenter(Segmenter):
+    """Linear pieces between the change points of the CPT.
+
+    Parameters
+    ----------
+    q : int
+        Half-window in resampled steps (default 8).
+    alpha : float
+        Significance level (default 0.01).
+    n_permutations : int
+        Random permutations per candidate point (default 199).
+    spacing_m : float, optional
+        Arc-length resampling step [m] (default: path length / 200).
+    h_max_m : float, optional
+        Insert boundaries so no piece spans more than this straight-line distance [m].
+    seed : int
+        Seed of the permutations.
+    """
+
+    name = "change_point"
+
+    def __init__(self, q: int = 8, alpha: float = 0.01, n_permutations: int = 199,
+                 spacing_m: float | None = None, h_max_m: float | None = None, seed: int = 0) -> None:
+        if int(q) != q or q < 2:
+            raise InvalidInputError(f"q: must be an integer >= 2, got {q!r}")
+        if not 0 < alpha < 1:
+            raise InvalidInputError(f"alpha: must be in (0, 1), got {alpha!r}")
+        if int(n_permutations) < 19:
+            raise InvalidInputError(f"n_permutations: must be >= 19, got {n_permutations!r}")
+        if h_max_m is not None and not h_max_m > 0:
+            raise InvalidInputError(f"h_max_m: must be > 0, got {h_max_m!r}")
+        self.q, self.alpha, self.n_permutations = int(q), float(alpha), int(n_permutations)
+        self.spacing_m, self.h_max_m, self.seed = spacing_m, h_max_m, int(seed)
+
+    def change_points(self, arm: ArmRecording) -> np.ndarray:
+        """Indices of the CPT change points (without the path's ends)."""
+        res = change_point_test(arm.position, self.q, self.alpha, self.n_permutations, self.spacing_m, self.seed)
+        return res["indices"]
+
+    def segment(self, arm: ArmRecording) -> list[Segment]:
+        n = len(arm.time)
+        if n < 3 or float(np.sum(np.linalg.norm(np.diff(arm.position[:, :2], axis=0), axis=1))) <= 0:
+            return []
+        bounds = sorted({0, n - 1, *[int(i) for i in self.change_points(arm) if 0 < i < n - 1]})
+        kinds = {b: "change" for b in bounds[1:-1]}
+        if self.h_max_m is not None:
+            pos = arm.position[:, :2]
+            s = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pos, axis=0), axis=1))))
+            extra = []
+            for a, b in zip(bounds[:-1], bounds[1:]):
+                m = int(np.ceil(np.linalg.norm(pos[b] - pos[a]) / self.h_max_m))
+                for j in range(1, m):
+                    target = s[a] + (s[b] - s[a]) * j / m
+                    extra.append(int(np.argmin(np.abs(s - target))))
+            for e in extra:
+                kinds.setdefault(e, "intermediate")
+            bounds = sorted(set(bounds) | set(extra))
+        return _segments_from_boundaries(arm, bounds, kinds)

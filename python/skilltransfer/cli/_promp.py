@@ -1,0 +1,69 @@
+"""``skilltransfer promp evaluate|library``: the ProMP library on the simulated soft arm."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import pathlib
+import sys
+
+from .._atomic import atomic_write_text
+from ..errors import InvalidInputError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("promp", help="ProMP library on the simulated soft continuum arm (Table I)")
+    psub = p.add_subparsers(dest="promp_command", required=True, metavar="ACTION")
+    ev = psub.add_parser("evaluate", help="Table I: four hand trajectories on the arm with slack and bias")
+    ev.add_argument("--out", type=pathlib.Path, required=True, help="folder for table.json and the PNGs")
+    ev.add_argument("--runs", type=int, default=10, help="executions per trajectory (default 10)")
+    ev.add_argument("--trajectories", type=str, default="1,2,3,4", help="comma-separated ids (default 1,2,3,4)")
+    ev.add_argument("--library", type=pathlib.Path, default=None,
+                    help="use a saved library (NAME[.json]) instead of building one")
+    ev.set_defaults(func=run_evaluate)
+    lb = psub.add_parser("library", help="build the library from directed demonstrations and save it")
+    lb.add_argument("--out", type=pathlib.Path, required=True, help="folder; writes library.json + library.npz")
+    lb.set_defaults(func=run_library)
+
+
+def _progress(msg: str) -> None:
+    print("  " + msg, file=sys.stderr, flush=True)
+
+
+def run_evaluate(args: argparse.Namespace) -> int:
+    from ..pipelines.promp import evaluate
+    from ..primitives import PrimitiveLibrary
+
+    if args.runs < 1:
+        raise InvalidInputError(f"--runs: must be >= 1, got {args.runs}")
+    try:
+        ids = [int(x) for x in args.trajectories.split(",") if x.strip()]
+    except ValueError:
+        raise InvalidInputError(f"--trajectories: expected comma-separated integers, got {args.trajectories!r}") from None
+    if not ids or any(i not in (1, 2, 3, 4) for i in ids):
+        raise InvalidInputError(f"--trajectories: ids must be among 1,2,3,4, got {args.trajectories!r}")
+    lib = PrimitiveLibrary.load(args.library) if args.library else None
+    print(f"promp evaluate: trajectories {ids}, {args.runs} runs each", file=sys.stderr)
+    table = evaluate(args.out, n_runs=args.runs, trajectories=ids, library=lib, progress=_progress)
+    infeasible = table.pop("infeasible")
+    atomic_write_text(args.out / "table.json", json.dumps(table, indent=1) + "\n")
+    for tr in table["trajectories"]:
+        a = tr["average"]
+        print(f"trajectory {tr['id']}: position {a['position_error_m'] * 100:.2f} cm, direction "
+              f"{a['direction_error_deg']:.2f} deg, speed ratio {a['speed_ratio']:.3f}", file=sys.stderr)
+    for item in infeasible:
+        print(f"infeasible composition: trajectory {item['trajectory']} CP{item['cp']:02d} "
+              f"(residual {item['residual_m_s']} m/s)", file=sys.stderr)
+    print(f"wrote {args.out / 'table.json'}", file=sys.stderr)
+    return 0
+
+
+def run_library(args: argparse.Namespace) -> int:
+    from .._atomic import atomic_write_bytes
+    from ..pipelines.promp import SoftArmScenario, build_library, plot_library
+
+    lib = build_library(SoftArmScenario(), _progress)
+    jpath, npath = lib.save(args.out / "library")
+    atomic_write_bytes(args.out / "library.png", plot_library(lib))
+    print(f"wrote {jpath}, {npath} and {args.out / 'library.png'}", file=sys.stderr)
+    return 0

@@ -1,0 +1,299 @@
+"""The library of primitives (soft-arm paper, Sec. III-A) and its storage.
+
+Directed demonstrations of the arm (x+, x-, y+, y- across W_sub) are grouped into classes by
+direction and by where they run (the coordinate across the motion), and each class trains one
+joint ProMP over [task x, y, z; actuation u_1..u_6], so conditioning the task part moves the
+actuation part (the mapping at the primitive level). Two I-SSGPR models complete the knowledge
+base: the learned inverse kinematics (x, y, z) -> u and the surface model (x, y) -> z (III-D).
+
+Storage: ``NAME.json`` (versioned, human-readable: parameters, directions, workspace) and
+``NAME.npz`` (every array), both written atomically, arrays first, the JSON recording the NPZ's
+SHA-256 so a torn pair is detected (the knowledge base's convention,
+:mod:`skilltransfer.scaffolding._knowledge`). Never pickle.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+import os
+import pathlib
+import zipfile
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+
+from .._atomic import atomic_write_bytes, atomic_write_text, npz_bytes
+from ..errors import DataFormatError, InvalidInputError
+from ._issgpr import ISSGPR
+from ._promp import ProMP
+
+__all__ = ["DIRECTIONS", "LibraryPrimitive", "PrimitiveLibrary", "LibraryFormatError", "group_directed",
+           "FORMAT_NAME", "FORMAT_VERSION", "library_paths"]
+
+DIRECTIONS = ("x+", "x-", "y+", "y-")
+FORMAT_NAME = "skilltransfer.promp_library"
+FORMAT_VERSION = 1
+TASK_DIMS = (0, 1, 2)
+
+
+class LibraryFormatError(DataFormatError):
+    """A library file is missing, corrupt, truncated or from a newer version."""
+
+
+def library_paths(path: str | os.PathLike[str]) -> tuple[pathlib.Path, pathlib.Path]:
+    """The JSON and NPZ file of a library given as ``NAME``, ``NAME.json`` or ``NAME.npz``."""
+    p = pathlib.Path(path)
+    if p.suffix in (".json", ".npz"):
+        p = p.with_suffix("")
+    return p.with_name(p.name + ".json"), p.with_name(p.name + ".npz")
+
+
+def group_directed(positions: Sequence[np.ndarray], tol_m: float) -> list[tuple[str, int, list[int]]]:
+    """Group directed trajectories into classes (the paper's "similarity criterion").
+
+    A trajectory's direction is the sign and axis of its net planar displacement; within a
+    direction, trajectories whose mean cross-coordinate (y for x-motions, x for y-motions) lies
+    within ``tol_m`` of a class's first member join that class.
+
+    Returns
+    -------
+    list of (direction, index within direction, member indices), ordered by direction then by
+    cross-coordinate.
+    """
+    by_dir: dict[str, list[tuple[float, int]]] = {d: [] for d in DIRECTIONS}
+    for i, p in enumerate(positions):
+        p = np.asarray(p, dtype=float)
+        disp = p[-1, :2] - p[0, :2]
+        axis = int(np.argmax(np.abs(disp)))
+        d = ("x" if axis == 0 else "y") + ("+" if disp[axis] > 0 else "-")
+        by_dir[d].append((float(np.mean(p[:, 1 - axis])), i))
+    out = []
+    for d in DIRECTIONS:
+        classes: list[tuple[float, list[int]]] = []
+        for c, i in sorted(by_dir[d]):
+            if classes and abs(c - classes[-1][0]) <= tol_m:
+                classes[-1][1].append(i)
+            else:
+                classes.append((c, [i]))
+        out.extend((d, k, members) for k, (_, members) in enumerate(classes))
+    return out
+
+
+@dataclass
+class LibraryPrimitive:
+    """One primitive of the grid.
+
+    Attributes
+    ----------
+    direction : str
+        "x+", "x-", "y+" or "y-".
+    index : int
+        Position in the grid within its direction (by cross-coordinate).
+    promp : ProMP
+        Joint primitive, dims 0-2 task position [m], dims 3.. actuation.
+    """
+
+    direction: str
+    index: int
+    promp: ProMP
+    _path: np.ndarray | None = field(default=None, repr=False)
+
+    #: Phases at which the mean path is tabulated for the nearest-point search.
+    PHASES = np.linspace(0.0, 1.0, 401)
+
+    @property
+    def mean_path(self) -> np.ndarray:
+        """Mean task-space path at :attr:`PHASES`, shape (401, 3)."""
+        if self._path is None:
+            self._path = self.promp.mean(self.PHASES)[:, :3]
+        return self._path
+
+    def nearest_phase(self, xy: np.ndarray) -> tuple[float, float]:
+        """Phase of the mean path's point closest to ``xy`` (planar) and the distance [m]."""
+        d = np.linalg.norm(self.mean_path[:, :2] - np.asarray(xy, dtype=float)[:2], axis=1)
+        k = int(np.argmin(d))
+        return float(self.PHASES[k]), float(d[k])
+
+
+@dataclass
+class PrimitiveLibrary:
+    """The knowledge base of the soft-arm controller.
+
+    Attributes
+    ----------
+    primitives : list of LibraryPrimitive
+    workspace_lo, workspace_hi : ndarray, shape (2,)
+        Corners of W_sub [m].
+    ik : ISSGPR
+        (x, y, z) [m] -> actuation.
+    z_model : ISSGPR
+        (x, y) [m] -> z [m].
+    actuation_names, actuation_units : tuple of str
+    info : dict
+        Provenance and parameters (JSON scalars).
+    """
+
+    primitives: list[LibraryPrimitive]
+    workspace_lo: np.ndarray
+    workspace_hi: np.ndarray
+    ik: ISSGPR
+    z_model: ISSGPR
+    actuation_names: tuple[str, ...] = ()
+    actuation_units: tuple[str, ...] = ()
+    info: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def d_ref_s(self) -> float:
+        """Reference duration: the mean duration of the primitives [s]."""
+        return float(np.mean([p.promp.duration_ for p in self.primitives]))
+
+    def of_direction(self, direction: str) -> list[LibraryPrimitive]:
+        return [p for p in self.primitives if p.direction == direction]
+
+    def nearest(self, direction: str, xy: np.ndarray) -> tuple[LibraryPrimitive, float, float]:
+        """The primitive of ``direction`` whose mean path passes closest to ``xy``, with the
+        phase of that closest point and the distance [m]."""
+        cands = self.of_direction(direction)
+        if not cands:
+            raise InvalidInputError(f"library has no primitive of direction {direction!r}")
+        best = min(((p, *p.nearest_phase(xy)) for p in cands), key=lambda r: r[2])
+        return best
+
+    # -- building -------------------------------------------------------------------------------
+    @classmethod
+    def fit(cls, times: Sequence[np.ndarray], positions: Sequence[np.ndarray], actuations: Sequence[np.ndarray],
+            workspace_lo: np.ndarray, workspace_hi: np.ndarray, *, group_tol_m: float = 0.01,
+            n_basis: int = 12, cov_reg: float = 1e-8, ik_features: int = 100,
+            ik_lengthscale_m: float = 0.06, ik_noise: float = 2e-4, z_noise: float = 5e-4, seed: int = 0,
+            actuation_names: Sequence[str] = (), actuation_units: Sequence[str] = ()) -> PrimitiveLibrary:
+        """Group the directed demonstrations, train the grid and the two I-SSGPR models.
+
+        Parameters
+        ----------
+        times, positions, actuations : sequences of ndarray, shapes (k,), (k, 3) [m], (k, a)
+            The directed demonstrations.
+        workspace_lo, workspace_hi : ndarray, shape (2,)
+            Corners of W_sub [m].
+        group_tol_m : float
+            Cross-coordinate tolerance of a class [m].
+        n_basis, cov_reg : ProMP parameters.
+        ik_features, ik_lengthscale_m, ik_noise, z_noise : I-SSGPR parameters (noise in output
+            units: actuation and metres).
+        """
+        if not (len(times) == len(positions) == len(actuations)) or not times:
+            raise InvalidInputError("fit needs equally many (>= 1) times, positions and actuations")
+        n_act = np.asarray(actuations[0]).shape[1]
+        names = ("x", "y", "z") + (tuple(actuation_names) or tuple(f"u{i}" for i in range(n_act)))
+        prims = []
+        for direction, index, members in group_directed(positions, group_tol_m):
+            Y = [np.hstack([np.asarray(positions[i], float), np.asarray(actuations[i], float)]) for i in members]
+            pm = ProMP(3 + n_act, n_basis=n_basis, cov_reg=cov_reg, dim_names=names)
+            pm.fit(Y, [np.asarray(times[i], float) for i in members])
+            prims.append(LibraryPrimitive(direction, index, pm))
+        X = np.vstack([np.asarray(p, float) for p in positions])
+        U = np.vstack([np.asarray(a, float) for a in actuations])
+        ik = ISSGPR(ik_features, ik_lengthscale_m, signal_std=float(np.std(U) * 3 + 1e-12),
+                    noise_std=ik_noise, seed=seed)
+        # The GP has a zero prior mean: learn the offset from the data mean.
+        u_mean = U.mean(axis=0)
+        ik.fit(X, U - u_mean)
+        z_mean = float(X[:, 2].mean())
+        zm = ISSGPR(ik_features, ik_lengthscale_m, signal_std=float(np.std(X[:, 2]) * 3 + 1e-12),
+                    noise_std=z_noise, seed=seed + 1)
+        zm.fit(X[:, :2], X[:, 2:] - z_mean)
+        info = {"n_demonstrations": len(times), "n_primitives": len(prims), "group_tol_m": group_tol_m,
+                "u_mean": u_mean.tolist(), "z_mean": z_mean}
+        return cls(prims, np.asarray(workspace_lo, float), np.asarray(workspace_hi, float), ik, zm,
+                   tuple(actuation_names), tuple(actuation_units), info)
+
+    # -- learned models -------------------------------------------------------------------------
+    def actuation_for(self, xyz: np.ndarray) -> np.ndarray:
+        """Learned inverse kinematics: actuation (k, a) for task positions (k, 3)."""
+        return self.ik.predict(np.atleast_2d(xyz)) + np.asarray(self.info["u_mean"])
+
+    def z_for(self, xy: np.ndarray) -> np.ndarray:
+        """Learned surface: z (k,) [m] for planar positions (k, 2)."""
+        return self.z_model.predict(np.atleast_2d(xy))[:, 0] + float(self.info["z_mean"])
+
+    def update(self, xyz: np.ndarray, actuation: np.ndarray, weight: float = 1.0) -> None:
+        """Online update of both models with executed samples (measured tip, commanded actuation)."""
+        xyz = np.atleast_2d(xyz)
+        u = np.atleast_2d(actuation) - np.asarray(self.info["u_mean"])
+        self.ik.partial_fit(xyz, u, sample_weight=weight)
+        self.z_model.partial_fit(xyz[:, :2], xyz[:, 2:] - float(self.info["z_mean"]), sample_weight=weight)
+
+    # -- storage --------------------------------------------------------------------------------
+    def save(self, path: str | os.PathLike[str]) -> tuple[pathlib.Path, pathlib.Path]:
+        """Write ``NAME.json`` and ``NAME.npz`` atomically; returns both paths."""
+        jpath, npath = library_paths(path)
+        arrays: dict[str, np.ndarray] = {}
+        entries = []
+        for k, p in enumerate(self.primitives):
+            for key, arr in p.promp.to_arrays().items():
+                arrays[f"primitive{k}/{key}"] = np.ascontiguousarray(arr)
+            entries.append({"direction": p.direction, "index": p.index, "promp": p.promp.params()})
+        for name, model in (("ik", self.ik), ("z_model", self.z_model)):
+            for key, arr in model.to_arrays().items():
+                arrays[f"{name}/{key}"] = np.ascontiguousarray(arr)
+        blob = npz_bytes(**arrays)
+        doc = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "npz": npath.name,
+               "npz_sha256": hashlib.sha256(blob).hexdigest(),
+               "workspace_lo_m": self.workspace_lo.tolist(), "workspace_hi_m": self.workspace_hi.tolist(),
+               "actuation_names": list(self.actuation_names), "actuation_units": list(self.actuation_units),
+               "primitives": entries, "ik": self.ik.params(), "z_model": self.z_model.params(), "info": self.info}
+        text = json.dumps(doc, indent=1, allow_nan=False)
+        # Arrays first: a crash between the writes leaves a JSON whose checksum no longer matches.
+        atomic_write_bytes(npath, blob)
+        atomic_write_text(jpath, text + "\n")
+        return jpath, npath
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> PrimitiveLibrary:
+        """Read a library written by :meth:`save`.
+
+        Raises
+        ------
+        LibraryFormatError
+            Missing or unreadable file, invalid JSON, wrong format or newer version, checksum
+            mismatch, missing arrays.
+        """
+        jpath, npath = library_paths(path)
+        try:
+            doc = json.loads(jpath.read_text(encoding="utf-8"))
+        except FileNotFoundError:
+            raise LibraryFormatError(f"{jpath}: no such library file") from None
+        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+            raise LibraryFormatError(f"{jpath}: corrupt or truncated library ({exc})") from None
+        if not isinstance(doc, dict) or doc.get("format") != FORMAT_NAME:
+            raise LibraryFormatError(f"{jpath}: not a ProMP library (format {doc.get('format') if isinstance(doc, dict) else None!r})")
+        ver = doc.get("format_version")
+        if not isinstance(ver, int) or ver > FORMAT_VERSION:
+            raise LibraryFormatError(f"{jpath}: format_version {ver!r} is newer than this software reads ({FORMAT_VERSION})")
+        try:
+            blob = npath.read_bytes()
+        except OSError as exc:
+            raise LibraryFormatError(f"{npath}: cannot read the library arrays ({exc.strerror or exc})") from None
+        if hashlib.sha256(blob).hexdigest() != doc.get("npz_sha256"):
+            raise LibraryFormatError(f"{npath}: checksum does not match {jpath.name} (torn or modified pair)")
+        try:
+            with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+                arrays = {k: z[k] for k in z.files}
+        except (OSError, ValueError, zipfile.BadZipFile) as exc:
+            raise LibraryFormatError(f"{npath}: unreadable arrays ({exc})") from None
+        try:
+            prims = []
+            for k, e in enumerate(doc["primitives"]):
+                pa = {key: arrays[f"primitive{k}/{key}"] for key in ("mean", "cov", "weights")}
+                prims.append(LibraryPrimitive(e["direction"], int(e["index"]), ProMP.from_arrays(e["promp"], pa)))
+            models = {}
+            for name in ("ik", "z_model"):
+                ma = {key: arrays[f"{name}/{key}"] for key in ("omega", "R", "b", "n_samples")}
+                models[name] = ISSGPR.from_arrays(doc[name], ma)
+            return cls(prims, np.asarray(doc["workspace_lo_m"], float), np.asarray(doc["workspace_hi_m"], float),
+                       models["ik"], models["z_model"], tuple(doc["actuation_names"]),
+                       tuple(doc["actuation_units"]), dict(doc["info"]))
+        except KeyError as exc:
+            raise LibraryFormatError(f"{jpath}: missing field or array {exc}") from None
