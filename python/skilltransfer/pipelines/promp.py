@@ -50,7 +50,9 @@ class SoftArmScenario:
     demo_duration_s: float = 4.0
     rate_hz: float = 50.0
     demo_jitter_m: float = 0.002  # start/end scatter of the directed demonstrations
-    actuation_noise_m: float = 1e-4  # servo jitter per sample
+    actuation_noise_m: float = 1e-4  # servo repeatability: per-run offset std per tendon [m]
+    actuation_drift_m: float = 5e-5  # plus a slow drift of this amplitude [m]
+    actuation_drift_hz: float = 0.2  # at about this frequency
     sensor_noise_m: float = 3e-4  # tip tracker noise
     #: Loose cables during execution (Sec. IV): slack and bias per tendon [m].
     slack_m: tuple[float, ...] = (0.003, 0.0, 0.0015, 0.002, 0.0005, 0.0)
@@ -208,8 +210,12 @@ def plan_trajectory(library: PrimitiveLibrary, hand_time: np.ndarray, hand_xy: n
 
 
 def execute_plan(plan: TrajectoryPlan, library: PrimitiveLibrary, arm: SoftArm, scn: SoftArmScenario,
-                 rng: np.random.Generator, online: bool = True) -> dict[str, np.ndarray]:
+                 rng: np.random.Generator, online: bool = True, refresh_ik: bool = True) -> dict[str, np.ndarray]:
     """Run the plan on ``arm`` at the control rate with replanning and online IK updates.
+
+    With ``refresh_ik`` the anchor u_i = IK(p_i) of every active point is re-read from the
+    online-updated model at each tick (the primitives' shapes stay as conditioned when the point
+    was planned); without it u_i is fixed when the point is planned.
 
     ``library`` is updated in place when ``online`` (pass a copy to keep the original).
 
@@ -235,18 +241,27 @@ def execute_plan(plan: TrajectoryPlan, library: PrimitiveLibrary, arm: SoftArm, 
             planned[i] = True
 
     tips, cmds, des = [], [], []
+    # Servo error: a per-run offset plus a slow drift per tendon (servos are repeatable to a
+    # fraction of a millimetre and do not jitter white at the control rate).
+    offset = scn.actuation_noise_m * rng.standard_normal(6)
+    freq = scn.actuation_drift_hz * rng.uniform(0.5, 1.5, 6)
+    phase0 = rng.uniform(0.0, 2 * np.pi, 6)
     for k, tk in enumerate(t):
         # Replanning: a point is planned when its weight starts to rise (at the previous point's time).
         for i in range(len(knots)):
             if not planned[i] and (i == 0 or tk >= knots[i - 1] - 1e-12):
                 ensure(i)
         W = hand_over_weights(np.array([tk]), knots)[0]
+        if refresh_ik:
+            # The learned IK keeps improving online: re-read the anchors u_i of the active points.
+            for i in np.flatnonzero(W > 0):
+                plan.plans[i].actuation = library.actuation_for(plan.plans[i].position)[0]
         u = np.zeros(6)
         x = np.zeros(3)
         for i in np.flatnonzero(W > 0):
             u += W[i] * plan.plans[i].command(tk)[0] if plan.plans[i].primitives else W[i] * plan.plans[i].actuation
             x += W[i] * plan.plans[i].task(tk)[0]
-        u_exec = u + scn.actuation_noise_m * rng.standard_normal(6)
+        u_exec = u + offset + scn.actuation_drift_m * np.sin(2 * np.pi * freq * tk + phase0)
         tip = arm.tip(u_exec)
         measured = tip + scn.sensor_noise_m * rng.standard_normal(3)
         if online and k % scn.online_every == 0:

@@ -229,7 +229,7 @@ class ISSGPR:
         m.omega_ = np.asarray(arrays["omega"], dtype=float)
         m.R_ = np.array(arrays["R"], dtype=float)
         m.b_ = np.array(arrays["b"], dtype=float)
-        m.n_samples_ = int(arrays["n_samples"])
+        m.n_samples_ = int(np.asarray(arrays["n_samples"]).reshape(-1)[0])
         m._scale = m.signal_std / np.sqrt(m.n_features)
         m._w = None
         return m

@@ -199,7 +199,8 @@ class ConditioningPoints:
 
 
 def conditioning_points(xy: np.ndarray, time: np.ndarray, change_indices: np.ndarray, h_max: float,
-                        lo: np.ndarray, hi: np.ndarray, corner_speed: float | None = None) -> ConditioningPoints:
+                        lo: np.ndarray, hi: np.ndarray, corner_speed: float | None = None,
+                        smooth_s: float = 0.1) -> ConditioningPoints:
     """Assemble S_CP from a (scaled) hand path and its change points.
 
     Parameters
@@ -218,6 +219,8 @@ def conditioning_points(xy: np.ndarray, time: np.ndarray, change_indices: np.nda
         Mean speed [m/s] for the legs from p_CS to the first point and from the last point to
         p_CE (default: the hand's mean speed); sets the time of those legs (x 1.875 for a
         rest-to-motion leg whose mean speed is that).
+    smooth_s : float
+        Std of the Gaussian smoothing [s] applied before differentiating the hand's path.
 
     Returns
     -------
@@ -249,7 +252,19 @@ def conditioning_points(xy: np.ndarray, time: np.ndarray, change_indices: np.nda
             b += 1
         s_pts[k] = s_pts[a] + (s_pts[b] - s_pts[a]) * (k - a) / (b - a)
     t_pts = np.interp(s_pts, s, t)
-    vel_path = np.gradient(xy, t, axis=0)
+    # Velocity of the hand: differentiate a smoothed copy (a tracker's noise differentiated at
+    # its sampling rate would swamp the motion): Gaussian kernel of std ``smooth_s``.
+    dt = float(np.median(np.diff(t)))
+    sig = max(smooth_s / dt, 1e-9)
+    half = int(np.ceil(3 * sig))
+    if half >= 1 and len(xy) > 2 * half + 1:
+        ker = np.exp(-0.5 * (np.arange(-half, half + 1) / sig) ** 2)
+        ker /= ker.sum()
+        pad = np.vstack([np.repeat(xy[:1], half, 0), xy, np.repeat(xy[-1:], half, 0)])
+        xs = np.stack([np.convolve(pad[:, d], ker, mode="valid") for d in range(2)], axis=1)
+    else:
+        xs = xy
+    vel_path = np.gradient(xs, t, axis=0)
     vel = np.stack([np.interp(t_pts, t, vel_path[:, d]) for d in range(2)], axis=1)
     pts_proj = np.stack([np.interp(s_pts, s, xy[:, d]) for d in range(2)], axis=1)
     pts = np.where(inserted[:, None], pts_proj, pts)  # intermediate points on the path itself
