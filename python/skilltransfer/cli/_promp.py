@@ -63,7 +63,8 @@ def run_library(args: argparse.Namespace) -> int:
     from ..pipelines.promp import SoftArmScenario, build_library, plot_library
 
     lib = build_library(SoftArmScenario(), _progress)
-    jpath, npath = lib.save(args.out / "library")
+    args.out.mkdir(parents=True, exist_ok=True)
+    jpath = lib.save(args.out / "library")
     atomic_write_bytes(args.out / "library.png", plot_library(lib))
-    print(f"wrote {jpath}, {npath} and {args.out / 'library.png'}", file=sys.stderr)
+    print(f"wrote {jpath} (+ its NPZ) and {args.out / 'library.png'}", file=sys.stderr)
     return 0

@@ -2,7 +2,9 @@
 
 For each held-out demonstration a planar ProMP is trained on the other six (phase = normalised
 time), conditioned exactly on the held-out start (phase 0) and goal (phase 1), and its mean is
-played over the training demonstrations' mean duration (the held-out timing is not used).
+played over the held-out demonstration's duration (temporal scaling: the duration is a task
+parameter like start and goal; its speed profile is not used). With the training demonstrations'
+mean duration instead, the mean RMSE over the 30 shapes is about twice as large (docs/promp.md).
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ def shape_size(demos: Sequence[Any]) -> float:
     return float(np.max(P.max(axis=0) - P.min(axis=0)))
 
 
-def promp_lasa_method(demos: Sequence[Any], n_basis: int = 25, rate_hz: float = 150.0,
-                      cov_reg: float = 1e-9) -> Callable[[np.ndarray, np.ndarray], ProMPReproduction]:
+def promp_lasa_method(demos: Sequence[Any], n_basis: int = 25, rate_hz: float = 150.0, cov_reg: float = 1e-5,
+                      use_duration: bool = True) -> Callable[[np.ndarray, np.ndarray], ProMPReproduction]:
     """A reproduction method for :func:`skilltransfer.fluid._lasa.reproduce_shape`.
 
     The returned callable recognises which demonstration it is given (by its positions) and
@@ -56,8 +58,10 @@ def promp_lasa_method(demos: Sequence[Any], n_basis: int = 25, rate_hz: float = 
                                                            [a.time for a in train])
         start, goal = np.asarray(position)[0, :2], np.asarray(position)[-1, :2]
         cond = pm.condition_points([ViaPoint(0.0, start), ViaPoint(1.0, goal)])
-        t = np.arange(0.0, pm.duration_ + 1e-9, 1.0 / rate_hz)
-        pos = cond.mean(t / pm.duration_)
+        tt = np.asarray(time, dtype=float)
+        duration = float(tt[-1] - tt[0]) if use_duration else pm.duration_
+        t = np.arange(0.0, duration + 1e-9, 1.0 / rate_hz)
+        pos = cond.mean(t / duration)
         return ProMPReproduction(t, pos, {"held_out": k, "shape_size_m": size})
 
     return method

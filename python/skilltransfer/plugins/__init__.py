@@ -10,6 +10,7 @@ kind                      entry-point group             base class              
 ``tasklets``              ``skilltransfer.tasklets``    :class:`Tasklet`           ``plugins.tasklet``
 ``segmenters``            ``skilltransfer.segmenters``  :class:`Segmenter`         ``plugins.segmenter``
 ``guidance``              ``skilltransfer.guidance``    :class:`GuidanceLaw`       ``plugins.guidance``
+``primitives``            ``skilltransfer.primitives``  :class:`Primitive`         ``plugins.primitive``
 ========================  ============================  =========================  ===================
 
 The built-in plugins (``skilltransfer_std``) register through the same groups as any
@@ -20,6 +21,7 @@ from __future__ import annotations
 
 from .guidance import GuidanceLaw, SetpointSet, saturate
 from .kinds import KINDS, plugin_kind
+from .primitive import Primitive
 from .registry import PluginFailure, Registry, get, get_registry, missing_methods, names
 from .segmenter import Segment, Segmenter
 from .tasklet import Tasklet
@@ -28,6 +30,7 @@ __all__ = [
     "KINDS",
     "GuidanceLaw",
     "PluginFailure",
+    "Primitive",
     "Registry",
     "Segment",
     "Segmenter",

@@ -12,9 +12,12 @@ from typing import ClassVar, Sequence
 
 import numpy as np
 
+from .kinds import plugin_kind
+
 __all__ = ["Primitive"]
 
 
+@plugin_kind("primitives", group="skilltransfer.primitives")
 class Primitive(ABC):
     """Contract of a movement primitive.
 

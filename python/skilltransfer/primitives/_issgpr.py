@@ -193,8 +193,14 @@ class ISSGPR:
 
     def _weights(self) -> np.ndarray:
         if getattr(self, "_w", None) is None:
-            z = solve_triangular(self.R_, self.b_, trans="T", lower=False)
-            self._w = solve_triangular(self.R_, z, lower=False)
+            # Column by column: LAPACK's trsm with a few right-hand sides goes through
+            # OpenBLAS's threaded path, which on a busy 2-core machine took ~5 ms for a 200 x 200
+            # factor; one trsv per column takes ~15 us.
+            w = np.empty_like(self.b_)
+            for j in range(self.b_.shape[1]):
+                z = solve_triangular(self.R_, self.b_[:, j], trans="T", lower=False, check_finite=False)
+                w[:, j] = solve_triangular(self.R_, z, lower=False, check_finite=False)
+            self._w = w
         return self._w
 
     def predict(self, X: np.ndarray, return_var: bool = False) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
@@ -209,7 +215,9 @@ class ISSGPR:
         mean = Phi @ self._weights()
         if not return_var:
             return mean
-        V = solve_triangular(self.R_, Phi.T, trans="T", lower=False)
+        # Column by column for the reason given in _weights.
+        V = np.stack([solve_triangular(self.R_, phi, trans="T", lower=False, check_finite=False) for phi in Phi],
+                     axis=1) if len(Phi) <= 256 else solve_triangular(self.R_, Phi.T, trans="T", lower=False)
         var = self.noise_std**2 * (1.0 + np.sum(V * V, axis=0))
         return mean, var
 

@@ -6,32 +6,27 @@ joint ProMP over [task x, y, z; actuation u_1..u_6], so conditioning the task pa
 actuation part (the mapping at the primitive level). Two I-SSGPR models complete the knowledge
 base: the learned inverse kinematics (x, y, z) -> u and the surface model (x, y) -> z (III-D).
 
-Storage: ``NAME.json`` (versioned, human-readable: parameters, directions, workspace) and
-``NAME.npz`` (every array), both written atomically, arrays first, the JSON recording the NPZ's
-SHA-256 so a torn pair is detected (the knowledge base's convention,
-:mod:`skilltransfer.scaffolding._knowledge`). Never pickle.
+Storage: the project's stored-model format (:mod:`skilltransfer.storage`): ``NAME.json``
+(versioned, human-readable: parameters, directions, workspace) plus a content-addressed NPZ of
+every array, written atomically in a crash-safe order and checked on load. Never pickle.
 """
 
 from __future__ import annotations
 
-import hashlib
-import io
-import json
 import os
 import pathlib
-import zipfile
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 import numpy as np
 
-from .._atomic import atomic_write_bytes, atomic_write_text, npz_bytes
 from ..errors import DataFormatError, InvalidInputError
+from ..storage import load_model, model_paths, save_model
 from ._issgpr import ISSGPR
 from ._promp import ProMP
 
 __all__ = ["DIRECTIONS", "LibraryPrimitive", "PrimitiveLibrary", "LibraryFormatError", "group_directed",
-           "FORMAT_NAME", "FORMAT_VERSION", "library_paths"]
+           "FORMAT_NAME", "FORMAT_VERSION"]
 
 DIRECTIONS = ("x+", "x-", "y+", "y-")
 FORMAT_NAME = "skilltransfer.promp_library"
@@ -41,14 +36,6 @@ TASK_DIMS = (0, 1, 2)
 
 class LibraryFormatError(DataFormatError):
     """A library file is missing, corrupt, truncated or from a newer version."""
-
-
-def library_paths(path: str | os.PathLike[str]) -> tuple[pathlib.Path, pathlib.Path]:
-    """The JSON and NPZ file of a library given as ``NAME``, ``NAME.json`` or ``NAME.npz``."""
-    p = pathlib.Path(path)
-    if p.suffix in (".json", ".npz"):
-        p = p.with_suffix("")
-    return p.with_name(p.name + ".json"), p.with_name(p.name + ".npz")
 
 
 def group_directed(positions: Sequence[np.ndarray], tol_m: float) -> list[tuple[str, int, list[int]]]:
@@ -226,29 +213,19 @@ class PrimitiveLibrary:
         self.z_model.partial_fit(xyz[:, :2], xyz[:, 2:] - float(self.info["z_mean"]), sample_weight=weight)
 
     # -- storage --------------------------------------------------------------------------------
-    def save(self, path: str | os.PathLike[str]) -> tuple[pathlib.Path, pathlib.Path]:
-        """Write ``NAME.json`` and ``NAME.npz`` atomically; returns both paths."""
-        jpath, npath = library_paths(path)
-        arrays: dict[str, np.ndarray] = {}
-        entries = []
-        for k, p in enumerate(self.primitives):
-            for key, arr in p.promp.to_arrays().items():
-                arrays[f"primitive{k}/{key}"] = np.ascontiguousarray(arr)
-            entries.append({"direction": p.direction, "index": p.index, "promp": p.promp.params()})
-        for name, model in (("ik", self.ik), ("z_model", self.z_model)):
-            for key, arr in model.to_arrays().items():
-                arrays[f"{name}/{key}"] = np.ascontiguousarray(arr)
-        blob = npz_bytes(**arrays)
-        doc = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "npz": npath.name,
-               "npz_sha256": hashlib.sha256(blob).hexdigest(),
-               "workspace_lo_m": self.workspace_lo.tolist(), "workspace_hi_m": self.workspace_hi.tolist(),
-               "actuation_names": list(self.actuation_names), "actuation_units": list(self.actuation_units),
-               "primitives": entries, "ik": self.ik.params(), "z_model": self.z_model.params(), "info": self.info}
-        text = json.dumps(doc, indent=1, allow_nan=False)
-        # Arrays first: a crash between the writes leaves a JSON whose checksum no longer matches.
-        atomic_write_bytes(npath, blob)
-        atomic_write_text(jpath, text + "\n")
-        return jpath, npath
+    def save(self, path: str | os.PathLike[str]) -> pathlib.Path:
+        """Write ``NAME.json`` + ``NAME.<hash>.npz`` (:func:`skilltransfer.storage.save_model`);
+        returns the JSON path."""
+        doc = {
+            "workspace_lo_m": self.workspace_lo, "workspace_hi_m": self.workspace_hi,
+            "actuation_names": list(self.actuation_names), "actuation_units": list(self.actuation_units),
+            "primitives": [{"direction": p.direction, "index": p.index, "promp": p.promp.params(),
+                            "arrays": p.promp.to_arrays()} for p in self.primitives],
+            "ik": {"params": self.ik.params(), "arrays": self.ik.to_arrays()},
+            "z_model": {"params": self.z_model.params(), "arrays": self.z_model.to_arrays()},
+            "info": self.info,
+        }
+        return save_model(path, FORMAT_NAME, FORMAT_VERSION, doc)
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> PrimitiveLibrary:
@@ -256,44 +233,18 @@ class PrimitiveLibrary:
 
         Raises
         ------
-        LibraryFormatError
-            Missing or unreadable file, invalid JSON, wrong format or newer version, checksum
-            mismatch, missing arrays.
+        DataFormatError
+            Missing or unreadable file, wrong format or newer version, checksum mismatch,
+            missing arrays or fields (:func:`skilltransfer.storage.load_model`).
         """
-        jpath, npath = library_paths(path)
+        jpath, _ = model_paths(path)
+        doc, _version = load_model(path, FORMAT_NAME, FORMAT_VERSION)
         try:
-            doc = json.loads(jpath.read_text(encoding="utf-8"))
-        except FileNotFoundError:
-            raise LibraryFormatError(f"{jpath}: no such library file") from None
-        except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise LibraryFormatError(f"{jpath}: corrupt or truncated library ({exc})") from None
-        if not isinstance(doc, dict) or doc.get("format") != FORMAT_NAME:
-            raise LibraryFormatError(f"{jpath}: not a ProMP library (format {doc.get('format') if isinstance(doc, dict) else None!r})")
-        ver = doc.get("format_version")
-        if not isinstance(ver, int) or ver > FORMAT_VERSION:
-            raise LibraryFormatError(f"{jpath}: format_version {ver!r} is newer than this software reads ({FORMAT_VERSION})")
-        try:
-            blob = npath.read_bytes()
-        except OSError as exc:
-            raise LibraryFormatError(f"{npath}: cannot read the library arrays ({exc.strerror or exc})") from None
-        if hashlib.sha256(blob).hexdigest() != doc.get("npz_sha256"):
-            raise LibraryFormatError(f"{npath}: checksum does not match {jpath.name} (torn or modified pair)")
-        try:
-            with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (OSError, ValueError, zipfile.BadZipFile) as exc:
-            raise LibraryFormatError(f"{npath}: unreadable arrays ({exc})") from None
-        try:
-            prims = []
-            for k, e in enumerate(doc["primitives"]):
-                pa = {key: arrays[f"primitive{k}/{key}"] for key in ("mean", "cov", "weights")}
-                prims.append(LibraryPrimitive(e["direction"], int(e["index"]), ProMP.from_arrays(e["promp"], pa)))
-            models = {}
-            for name in ("ik", "z_model"):
-                ma = {key: arrays[f"{name}/{key}"] for key in ("omega", "R", "b", "n_samples")}
-                models[name] = ISSGPR.from_arrays(doc[name], ma)
+            prims = [LibraryPrimitive(e["direction"], int(e["index"]), ProMP.from_arrays(e["promp"], e["arrays"]))
+                     for e in doc["primitives"]]
+            ik = ISSGPR.from_arrays(doc["ik"]["params"], doc["ik"]["arrays"])
+            zm = ISSGPR.from_arrays(doc["z_model"]["params"], doc["z_model"]["arrays"])
             return cls(prims, np.asarray(doc["workspace_lo_m"], float), np.asarray(doc["workspace_hi_m"], float),
-                       models["ik"], models["z_model"], tuple(doc["actuation_names"]),
-                       tuple(doc["actuation_units"]), dict(doc["info"]))
-        except KeyError as exc:
-            raise LibraryFormatError(f"{jpath}: missing field or array {exc}") from None
+                       ik, zm, tuple(doc["actuation_names"]), tuple(doc["actuation_units"]), dict(doc["info"]))
+        except (KeyError, TypeError) as exc:
+            raise LibraryFormatError(f"{jpath}: missing or malformed field {exc}") from None

@@ -260,7 +260,8 @@ def conditioning_points(xy: np.ndarray, time: np.ndarray, change_indices: np.nda
     if half >= 1 and len(xy) > 2 * half + 1:
         ker = np.exp(-0.5 * (np.arange(-half, half + 1) / sig) ** 2)
         ker /= ker.sum()
-        pad = np.vstack([np.repeat(xy[:1], half, 0), xy, np.repeat(xy[-1:], half, 0)])
+        # Odd reflection at the ends keeps a straight motion straight (no slow-down artefact).
+        pad = np.vstack([2 * xy[0] - xy[half:0:-1], xy, 2 * xy[-1] - xy[-2:-half - 2:-1]])
         xs = np.stack([np.convolve(pad[:, d], ker, mode="valid") for d in range(2)], axis=1)
     else:
         xs = xy
