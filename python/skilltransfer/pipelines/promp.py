@@ -62,6 +62,7 @@ class SoftArmScenario:
     cpt_alpha: float = 0.01
     online_weight: float = 5.0  # weight of an executed sample in the I-SSGPR updates
     online_every: int = 1  # update the models every k control ticks
+    refresh_ik: bool = True  # re-read IK(p_i) of the active points every tick (see execute_plan)
     ik_features: int = 100
     seed: int = 7
 
@@ -318,7 +319,7 @@ def evaluate(out_dir: str | pathlib.Path | None = None, *, n_runs: int = 10, scn
         per_run, last = [], None
         for r in range(n_runs):
             plan = plan_trajectory(lib, ht, hxy, scn)
-            run = execute_plan(plan, lib, arm, scn, rng)
+            run = execute_plan(plan, lib, arm, scn, rng, refresh_ik=scn.refresh_ik)
             per_run.append(point_errors(plan, run))
             last = (plan, run)
             if progress:

@@ -3,8 +3,9 @@
 For each held-out demonstration a planar ProMP is trained on the other six (phase = normalised
 time), conditioned exactly on the held-out start (phase 0) and goal (phase 1), and its mean is
 played over the held-out demonstration's duration (temporal scaling: the duration is a task
-parameter like start and goal; its speed profile is not used). With the training demonstrations'
-mean duration instead, the mean RMSE over the 30 shapes is about twice as large (docs/promp.md).
+parameter like start and goal; its speed profile is not used). Measured over the 30 shapes
+(docs/promp.md): mean RMSE 5.8 % of the shape's size; with cov_reg = 1e-9 it was 7.9 %, and
+10.8 % when also played over the training demonstrations' mean duration.
 """
 
 from __future__ import annotations
