@@ -355,3 +355,36 @@ def guidance_ticks_saturate_and_reject_bad_input(cls: type, name: str) -> None:
     raises_clean(lambda: SetpointSet(np.zeros((0, 3))), "an empty setpoint set")
     raises_clean(lambda: law.force(np.full(3, np.nan), sp), "a NaN position")
     raises_clean(lambda: law.force(np.zeros((4, 2)), sp), "2-D positions")
+
+
+# ---------------------------------------------------------------------------------------------
+# primitives
+# ---------------------------------------------------------------------------------------------
+@contract("primitives")
+def primitive_fits_conditions_scales_and_samples(cls: type, name: str) -> None:
+    from skilltransfer.plugins import Primitive
+
+    assert issubclass(cls, Primitive) and cls.name == name
+    assert (cls.__doc__ or "").strip()
+    t = np.linspace(0.0, 2.0, 81)
+    demos = [np.column_stack([0.1 * t * (1 + 0.05 * k), 0.02 * np.sin(t) + 0.001 * k]) for k in range(5)]
+    p = cls(2)
+    assert p.fit(demos, [t] * 5) is p, "fit must return self"
+    z = np.linspace(0.0, 1.0, 11)
+    assert p.mean(z).shape == (11, 2) and np.all(p.var(z) >= 0)
+    np.testing.assert_allclose(p.mean(z), np.mean([np.column_stack([np.interp(z * 2, t, d[:, j]) for j in range(2)])
+                                                 for d in demos], axis=0), atol=2e-3)
+    before = p.mean(0.5).copy()
+    q = p.condition(0.5, [0.12, 0.03])
+    assert isinstance(q, Primitive) and q is not p
+    np.testing.assert_allclose(q.mean(0.5)[0], [0.12, 0.03], atol=1e-6)
+    np.testing.assert_allclose(p.mean(0.5), before, err_msg="condition must not change the primitive")
+    v = p.condition(0.3, [0.05], derivative=1, dims=[0])
+    np.testing.assert_allclose(v.mean(0.3, derivative=1)[0, 0], 0.05, atol=1e-6)
+    slow = p.with_duration(4.0)
+    np.testing.assert_allclose(slow.mean(z), p.mean(z), atol=1e-12)
+    np.testing.assert_allclose(slow.mean(z, derivative=1), 0.5 * p.mean(z, derivative=1), atol=1e-12)
+    assert p.sample(z, 3, np.random.default_rng(0)).shape == (3, 11, 2)
+    raises_clean(lambda: cls(2).fit([np.zeros((10, 3))]), "a demonstration with 3 columns for 2 dims")
+    raises_clean(lambda: cls(2).mean(0.5), "an unfitted primitive")
+    raises_clean(lambda: p.condition(1.5, [0.0, 0.0]), "a phase outside [0, 1]")

@@ -47,7 +47,8 @@ class ViaPoint:
     derivative : int
         0 (position) or 1 (velocity).
     cov : ndarray, shape (len(dims), len(dims)) or None
-        Observation noise; None means exact (a tiny jitter keeps the solve regular).
+        Observation noise; None means exact (a jitter relative to the prior keeps the solve
+        regular).
     """
 
     phase: float
@@ -269,14 +270,15 @@ class ProMP:
         return self.condition_points([ViaPoint(phase, np.asarray(value, dtype=float),
                                                None if dims is None else tuple(dims), derivative, cov)])
 
-    def condition_points(self, points: Sequence[ViaPoint], jitter: float = 1e-12) -> ProMP:
+    def condition_points(self, points: Sequence[ViaPoint], jitter: float = 1e-10) -> ProMP:
         """The primitive conditioned jointly on several observations (eqs. (5)-(6)).
 
         Parameters
         ----------
         points : sequence of ViaPoint
         jitter : float
-            Added to the diagonal of exact observations' noise (regularises the solve).
+            Noise of exact observations, relative to the prior variance at the observation
+            (regularises the solve).
 
         Returns
         -------
@@ -294,8 +296,13 @@ class ProMP:
             o = np.atleast_1d(np.asarray(p.value, dtype=float)).reshape(-1)
             if o.shape != (H.shape[0],) or not np.all(np.isfinite(o)):
                 raise InvalidInputError(f"via-point value must be {H.shape[0]} finite numbers, got shape {o.shape}")
-            R = (jitter * np.eye(len(o)) if p.cov is None
-                 else np.asarray(p.cov, dtype=float).reshape(len(o), len(o)))
+            if p.cov is None:
+                # Exact observation: a jitter relative to the prior variance there, so the
+                # result passes through the value to ~jitter whatever the scale of the data.
+                prior = float(np.mean(np.einsum("ij,jk,ik->i", H, self.cov_, H)))
+                R = jitter * max(prior, 1e-300) * np.eye(len(o))
+            else:
+                R = np.asarray(p.cov, dtype=float).reshape(len(o), len(o))
             Hs.append(H)
             os.append(o)
             Rs.append(R)

@@ -22,8 +22,9 @@ def _segments_from_boundaries(arm: ArmRecording, bounds: list[int], kinds: dict[
     out = []
     pos = arm.position[:, :2]
     for a, b in zip(bounds[:-1], bounds[1:]):
-        d = pos[b] - pos[a]
-        out.append(Segment(int(a), int(b) + 1 if b == bounds[-1] else int(b), float(arm.time[a]), float(arm.time[b]),
+        stop = int(b) + 1 if b == bounds[-1] else int(b)  # contiguous pieces; the last one ends the recording
+        d = pos[stop - 1] - pos[a]
+        out.append(Segment(int(a), stop, float(arm.time[a]), float(arm.time[stop - 1]),
                            "linear", {"direction_rad": float(np.arctan2(d[1], d[0])),
                                       "length_m": float(np.linalg.norm(d)),
                                       "start_kind": kinds.get(a, "end")}))
