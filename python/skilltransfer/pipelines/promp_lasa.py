@@ -62,6 +62,8 @@ def promp_lasa_method(demos: Sequence[Any], n_basis: int = 25, rate_hz: float = 
         tt = np.asarray(time, dtype=float)
         duration = float(tt[-1] - tt[0]) if use_duration else pm.duration_
         t = np.arange(0.0, duration + 1e-9, 1.0 / rate_hz)
+        if duration - t[-1] > 1e-9:  # end exactly at the goal
+            t = np.append(t, duration)
         pos = cond.mean(t / duration)
         return ProMPReproduction(t, pos, {"held_out": k, "shape_size_m": size})
 
