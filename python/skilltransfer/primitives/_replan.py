@@ -28,7 +28,6 @@ import numpy as np
 from ._composition import Composition, compose_velocity
 from ._library import DIRECTIONS, TASK_DIMS, PrimitiveLibrary
 from ._promp import ProMP, ViaPoint
-from ._segmentation import ConditioningPoints
 
 __all__ = ["ActivePrimitive", "PointPlan", "plan_point", "rest_plan", "hand_over_weights", "smoothstep"]
 
