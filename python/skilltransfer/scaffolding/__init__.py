@@ -29,13 +29,16 @@ from ._decomposition import (
                         primitive_recording,
 )
 from ._events import (
+                        DEMO_DETECTORS,
                         DETECTORS,
+                        EVENT_MEANING,
                         EVENT_TYPES,
                         Event,
                         EventConfig,
                         detect_arm_events,
                         detect_events,
                         filtered_speed,
+                        gripper_states,
 )
 from ._geometry import (
                         PlaneFit,
@@ -55,8 +58,10 @@ from ._learn import (
                         make_tasklet,
                         process_demonstration,
 )
+from ._overrides import dump_toml, template_with
 from ._smoothing import SmoothingConfig, smooth_arm, smooth_demonstration, smoothing_knots
 from ._template import (
+                        EventMatch,
                         FrameSpec,
                         TaskletSpec,
                         TaskTemplate,
@@ -68,7 +73,9 @@ from ._template import (
 )
 
 __all__ = [
+                        "DEMO_DETECTORS",
                         "DETECTORS",
+                        "EVENT_MEANING",
                         "EVENT_TYPES",
                         "FORMAT_VERSION",
                         "ChunkSection",
@@ -77,6 +84,7 @@ __all__ = [
                         "DemonstrationRejected",
                         "Event",
                         "EventConfig",
+                        "EventMatch",
                         "FrameSpec",
                         "InstantiatedTask",
                         "KnowledgeBase",
@@ -94,7 +102,9 @@ __all__ = [
                         "demo_frames",
                         "detect_arm_events",
                         "detect_events",
+                        "dump_toml",
                         "filtered_speed",
+                        "gripper_states",
                         "fit_plane",
                         "instantiate_task",
                         "kb_paths",
@@ -110,6 +120,7 @@ __all__ = [
                         "project_to_rotation",
                         "resample_uniform_time",
                         "similarity_transform",
+                        "template_with",
                         "smooth_arm",
                         "smooth_demonstration",
                         "smoothing_knots",
