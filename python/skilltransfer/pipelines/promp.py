@@ -60,9 +60,9 @@ class SoftArmScenario:
     h_max_m: float = 0.05
     cpt_q: int = 8
     cpt_alpha: float = 0.01
-    online_weight: float = 5.0  # weight of an executed sample in the I-SSGPR updates
+    online_weight: float = 50.0  # weight of an executed sample in the I-SSGPR updates
     online_every: int = 1  # update the models every k control ticks
-    refresh_ik: bool = True  # re-read IK(p_i) of the active points every tick (see execute_plan)
+    refresh_ik: bool = False  # re-read IK(p_i) of the active points every tick (see execute_plan)
     ik_features: int = 100
     seed: int = 7
 
@@ -211,12 +211,14 @@ def plan_trajectory(library: PrimitiveLibrary, hand_time: np.ndarray, hand_xy: n
 
 
 def execute_plan(plan: TrajectoryPlan, library: PrimitiveLibrary, arm: SoftArm, scn: SoftArmScenario,
-                 rng: np.random.Generator, online: bool = True, refresh_ik: bool = True) -> dict[str, np.ndarray]:
+                 rng: np.random.Generator, online: bool = True, refresh_ik: bool | None = None
+                 ) -> dict[str, np.ndarray]:
     """Run the plan on ``arm`` at the control rate with replanning and online IK updates.
 
     With ``refresh_ik`` the anchor u_i = IK(p_i) of every active point is re-read from the
     online-updated model at each tick (the primitives' shapes stay as conditioned when the point
-    was planned); without it u_i is fixed when the point is planned.
+    was planned); without it (the default, ``scn.refresh_ik``) u_i is fixed when the point is
+    planned, as in the paper.
 
     ``library`` is updated in place when ``online`` (pass a copy to keep the original).
 
@@ -225,6 +227,8 @@ def execute_plan(plan: TrajectoryPlan, library: PrimitiveLibrary, arm: SoftArm, 
     dict with ``time`` (k,), ``tip`` (k, 3) executed, ``command`` (k, 6), ``desired`` (k, 3)
     (the composed task-space plan).
     """
+    if refresh_ik is None:
+        refresh_ik = scn.refresh_ik
     knots = plan.knots
     dt = 1.0 / scn.rate_hz
     t_end = knots[-1] + 1.0
