@@ -11,6 +11,7 @@ PYBIND11_MODULE(_core, m) {
   auto kin = m.def_submodule("kinematics", "Serial chains (KDL), trocar (RCM) kinematics, PSM arm");
   bind_kinematics(kin);
   bind_trocar(kin);
+  bind_hexa(kin);
   auto fluid = m.def_submodule("fluid", "MAC Navier-Stokes solver, arc-length spline, stirring");
   bind_fluid(fluid);
   auto geometry = m.def_submodule("geometry", "Clearances: capsules against zone primitives");
