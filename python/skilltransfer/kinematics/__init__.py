@@ -7,6 +7,8 @@
   closed form).
 - The HEXA parallel robot (6-RUS): :class:`Hexa`, :class:`HexaGeometry`, closed-form inverse per
   leg and Newton-Raphson forward kinematics (module :mod:`skilltransfer.kinematics.hexa`).
+- The two-module tendon-driven soft continuum arm (piecewise constant curvature, tendon slack
+  and bias): :class:`SoftArm`, :class:`SoftArmGeometry` (pure numpy).
 
 Examples
 --------
@@ -31,6 +33,7 @@ from .._core.kinematics import (
     TrocarStatus,
 )
 from .hexa import Hexa, HexaGeometry, HexaNotConvergedError, HexaSolution, HexaUnreachableError
+from .soft_arm import SoftArm, SoftArmGeometry
 
 __all__ = [
     "DHChain",
@@ -38,6 +41,8 @@ __all__ = [
     "DHRow",
     "JointType",
     "PsmArm",
+    "SoftArm",
+    "SoftArmGeometry",
     "Trocar",
     "TrocarLimitError",
     "TrocarLimits",

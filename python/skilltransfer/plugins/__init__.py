@@ -11,6 +11,7 @@ kind                      entry-point group             base class              
 ``segmenters``            ``skilltransfer.segmenters``  :class:`Segmenter`         ``plugins.segmenter``
 ``guidance``              ``skilltransfer.guidance``    :class:`GuidanceLaw`       ``plugins.guidance``
 ``recognizers``           ``skilltransfer.recognizers`` :class:`Recognizer`        ``plugins.recognizer``
+``primitives``            ``skilltransfer.primitives``  :class:`Primitive`         ``plugins.primitive``
 ========================  ============================  =========================  ===================
 
 The built-in plugins (``skilltransfer_std``) register through the same groups as any
@@ -22,6 +23,7 @@ from __future__ import annotations
 from .guidance import GuidanceLaw, SetpointSet, saturate
 from .kinds import KINDS, plugin_kind
 from .recognizer import Classification, Recognizer
+from .primitive import Primitive
 from .registry import PluginFailure, Registry, get, get_registry, missing_methods, names
 from .segmenter import Segment, Segmenter
 from .tasklet import Conditions, FeatureOutlier, Tasklet, ViaPoint
@@ -35,6 +37,7 @@ __all__ = [
     "GuidanceLaw",
     "PluginFailure",
     "Recognizer",
+    "Primitive",
     "Registry",
     "Segment",
     "Segmenter",
