@@ -33,3 +33,16 @@ def two_arm_demo(rng: np.random.Generator) -> Demonstration:
     right = ArmRecording(time=t + 0.005, position=np.column_stack([0.02 * t, -0.01 * t, 0.1 + 0.01 * t]))
     return Demonstration({"left": left, "right": right},
                          {"task": "test", "operator": "op1", "skill_level": "E", "source": "unit"})
+
+
+def pytest_addoption(parser: pytest.Parser) -> None:
+    parser.addoption("--fuzz", action="store_true", default=False,
+                     help="run the by-hand loader fuzz profile (100,000 cases; tests/integrity)")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # Read by tests/integrity/test_loader_fuzz.py at import time, which is after this hook.
+    import os
+
+    if config.getoption("--fuzz") and not os.environ.get("SKILLTRANSFER_FUZZ"):
+        os.environ["SKILLTRANSFER_FUZZ"] = "100000"

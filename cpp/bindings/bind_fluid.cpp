@@ -30,10 +30,15 @@ py::dict stats_dict(const StepStats& s) {
   return d;
 }
 
-// Advance until t_end or a steady state (max change of u, v per unit time below steady_tol).
-py::dict run_solver(MacSolver& s, double t_end, double steady_tol, long max_steps) {
+// Advance until t_end or a steady state: max change of u, v per unit time below steady_tol, at
+// simulated time >= min_time, after at least min_converged_steps consecutive steps whose pressure
+// (SOR) iteration converged. A step whose SOR missed its tolerance says nothing about steadiness.
+py::dict run_solver(MacSolver& s, double t_end, double steady_tol, long max_steps, double min_time,
+                    long min_converged_steps) {
   if (!(t_end > s.time())) throw InvalidInput("run t_end must be > current time");
-  long n = 0, total_it = 0, unconverged = 0;
+  if (!(min_time >= 0)) throw InvalidInput("run min_time must be >= 0");
+  if (min_converged_steps < 1) throw InvalidInput("run min_converged_steps must be >= 1");
+  long n = 0, total_it = 0, unconverged = 0, streak = 0;
   int max_it = 0;
   double max_res = 0, change = INFINITY;
   bool steady = false;
@@ -50,6 +55,7 @@ py::dict run_solver(MacSolver& s, double t_end, double steady_tol, long max_step
       total_it += st.sor_iterations;
       max_it = std::max(max_it, st.sor_iterations);
       unconverged += !st.sor_converged;
+      streak = st.sor_converged ? streak + 1 : 0;
       max_res = std::max(max_res, st.sor_residual);
       // A short last step that lands on t_end says little about steadiness; keep the figures
       // of the last full step.
@@ -57,7 +63,8 @@ py::dict run_solver(MacSolver& s, double t_end, double steady_tol, long max_step
       last = st;
       change = std::max((s.u() - u_old).abs().maxCoeff(), (s.v() - v_old).abs().maxCoeff()) /
                st.dt;
-      if (steady_tol > 0 && change < steady_tol) {
+      if (steady_tol > 0 && change < steady_tol && streak >= min_converged_steps &&
+          s.time() >= min_time - 1e-12) {
         steady = true;
         break;
       }
@@ -73,6 +80,7 @@ py::dict run_solver(MacSolver& s, double t_end, double steady_tol, long max_step
   d["sor_max_residual"] = max_res;
   d["max_change_per_s"] = change;
   d["steady"] = steady;
+  d["sor_converged_streak"] = streak;
   return d;
 }
 
@@ -178,8 +186,10 @@ void bind_fluid(py::module_& m) {
           "step", [](MacSolver& s, double cap) { return stats_dict(s.step(cap)); },
           py::arg("dt_cap") = INFINITY, "Advance one step; returns the step statistics.")
       .def("run", &run_solver, py::arg("t_end"), py::arg("steady_tol") = 0.0,
-           py::arg("max_steps") = 100000000L,
-           "Step until t_end [s] or until max|du/dt|, max|dv/dt| < steady_tol [m/s^2].")
+           py::arg("max_steps") = 100000000L, py::arg("min_time") = 0.0,
+           py::arg("min_converged_steps") = 1L,
+           "Step until t_end [s] or a steady state: max|du/dt|, max|dv/dt| < steady_tol [m/s^2] at "
+           "time >= min_time [s] after min_converged_steps consecutive converged SOR solves.")
       .def("stable_dt", &MacSolver::stable_dt)
       .def("velocity_at",
            [](const MacSolver& s, const Eigen::Ref<const Eigen::MatrixX2d>& pts) {

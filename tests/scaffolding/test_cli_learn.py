@@ -36,7 +36,7 @@ def test_learn_then_instantiate(files, tmp_path, capsys):
     rejected = {pathlib.Path(r["name"]).name: r for r in summary["rejected"]}
     assert "cannot read" in rejected["broken.npz"]["reason"]
     assert len(rejected) == 2 and all(r["reason"] for r in rejected.values())
-    assert (tmp_path / "kb.json").is_file() and (tmp_path / "kb.npz").is_file()
+    assert (tmp_path / "kb.json").is_file() and len(list(tmp_path.glob("kb.*.npz"))) == 1
     assert (tmp_path / "events.png").is_file() and (tmp_path / "kb.report.json").is_file()
 
     traj = tmp_path / "traj.npz"

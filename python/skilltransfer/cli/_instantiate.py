@@ -11,7 +11,16 @@ from ..errors import InvalidInputError
 
 
 def parse_frame(text: str) -> tuple[str, list[float]]:
-    """``NAME=x,y,z[,rx,ry,rz]`` (metres, rotation vector in radians) -> (name, pose)."""
+    """``NAME=x,y,z[,rx,ry,rz]`` (metres; rx, ry, rz a rotation vector in radians) -> (name, pose).
+
+    Raises
+    ------
+    InvalidInputError
+        Malformed text, a translation beyond a workcell (millimetres typed?) or a rotation
+        vector longer than a full turn (degrees typed?).
+    """
+    from ..scaffolding._template import pose_to_matrix
+
     name, sep, values = text.partition("=")
     if not sep or not name.strip():
         raise InvalidInputError(f"--frame {text!r}: expected NAME=x,y,z[,rx,ry,rz]")
@@ -21,7 +30,20 @@ def parse_frame(text: str) -> tuple[str, list[float]]:
         raise InvalidInputError(f"--frame {text!r}: values must be numbers (metres, radians)") from None
     if len(pose) not in (3, 6):
         raise InvalidInputError(f"--frame {text!r}: expected 3 or 6 numbers, got {len(pose)}")
+    pose_to_matrix(pose, name=f"--frame {text!r}")
     return name.strip(), pose
+
+
+def parse_frames(texts: list[str]) -> dict[str, list[float]]:
+    """Every ``--frame``; a frame given twice is an error (not silently the last one)."""
+    out: dict[str, list[float]] = {}
+    for text in texts:
+        name, pose = parse_frame(text)
+        if name in out:
+            raise InvalidInputError(f"--frame {name}: given twice ({name}={','.join(map(repr, out[name]))} "
+                                    f"and {text!r}); give each frame once")
+        out[name] = pose
+    return out
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,7 +52,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "'skilltransfer learn') with its anchoring frames at new poses.")
     p.add_argument("kb", help="knowledge base (KB, KB.json)")
     p.add_argument("--frame", action="append", default=[], metavar="NAME=x,y,z[,rx,ry,rz]",
-                   help="new pose of an anchoring frame [m, rad]; repeat for several frames")
+                   help="new pose of an anchoring frame: x, y, z in metres and optionally rx, ry, rz, a "
+                        "rotation vector (axis times angle) in radians, not degrees; once per frame")
     p.add_argument("--rate", type=float, default=150.0, help="controller rate [Hz] (default 150)")
     p.add_argument("--out", required=True, help="trajectory file to write (.npz, or .csv)")
     p.add_argument("--plan", action="store_true",
@@ -45,8 +68,8 @@ def run(args: argparse.Namespace) -> int:
     from ..io import save_demonstration, save_demonstration_csv
     from ..scaffolding import KnowledgeBase, instantiate_task
 
+    frames = parse_frames(args.frame)  # checked before any file is read
     kb = KnowledgeBase.load(args.kb)
-    frames = dict(parse_frame(f) for f in args.frame)
     planner = None
     if args.plan:
         from ..scaffolding.knot import _planner_from_sim, sim_tools

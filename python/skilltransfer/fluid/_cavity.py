@@ -9,6 +9,7 @@ Table II: v along the horizontal line through it (y = 0.5). Unit square, lid u =
 from __future__ import annotations
 
 import time as _time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -17,7 +18,7 @@ import numpy as np
 from .._validation import check_positive
 from ..errors import InvalidInputError
 
-__all__ = ["GHIA_RE", "ghia_table", "CavityResult", "lid_driven_cavity", "cavity_solver"]
+__all__ = ["GHIA_RE", "ghia_table", "CavityResult", "lid_driven_cavity", "cavity_solver", "estimate_steps"]
 
 # Table I, y coordinates (129-point grid indices 129, 126, 125, 124, 123, 110, 95, 80, 65, 59,
 # 37, 23, 14, 10, 9, 8, 1) and u for Re = 100, 400, 1000.
@@ -107,9 +108,32 @@ def cavity_solver(re: float, n: int, *, tau: float = 0.5, omega: float = 1.7, so
     return _f.MacSolver(c)
 
 
+#: Default budget of ``lid_driven_cavity`` [time steps]; a run the stability bound would make
+#: longer is refused up front with the estimate.
+MAX_STEPS = 2_000_000
+#: A steady state is declared no earlier than this simulated time [s] (one lid passage, L/U) ...
+MIN_STEADY_TIME = 1.0
+#: ... and only after this many consecutive time steps whose pressure (SOR) solve converged.
+MIN_CONVERGED_STEPS = 10
+
+
+def estimate_steps(solver, t_start: float, t_end: float) -> tuple[int, float]:
+    """Lower bound of the steps to reach ``t_end`` and the stability-bound time step [s].
+
+    The diffusive bound and the lid's convective bound (``MacSolver.stable_dt`` at the start) hold
+    for every step of a cavity run: the interior flow never moves faster than the lid.
+    """
+    dt = float(solver.stable_dt())
+    return int(np.ceil((t_end - t_start) / dt)), dt
+
+
 def lid_driven_cavity(re: float, n: int, *, t_end: float | None = None, steady_tol: float = 1e-3,
                       tau: float = 0.5, omega: float = 1.7, sor_tol: float = 1e-4,
-                      sor_max_iter: int = 500) -> CavityResult:
+                      sor_max_iter: int = 500, min_time: float = MIN_STEADY_TIME,
+                      min_converged_steps: int = MIN_CONVERGED_STEPS, max_steps: int = MAX_STEPS,
+                      max_wall_s: float | None = None,
+                      progress: Callable[[dict[str, Any]], None] | None = None,
+                      progress_every_s: float = 2.0) -> CavityResult:
     """Run the lid-driven cavity to steady state (or ``t_end``) on an n x n grid.
 
     Parameters
@@ -121,20 +145,74 @@ def lid_driven_cavity(re: float, n: int, *, t_end: float | None = None, steady_t
     t_end : float, optional
         Simulated time limit; default ``max(30, re / 10)``.
     steady_tol : float
-        Stop when max |du/dt|, |dv/dt| < steady_tol (0 disables).
+        Stop when max |du/dt|, |dv/dt| < steady_tol (0 disables), at simulated time
+        >= ``min_time`` and after ``min_converged_steps`` consecutive time steps whose SOR
+        pressure solve converged: a step whose SOR missed its tolerance proves nothing.
+    max_steps : int
+        Budget in time steps. The stability bound fixes the time step (diffusion, ~Re h^2 / 4,
+        and the lid's CFL bound), so ``t_end / dt`` steps are needed at least; a run needing more
+        is refused before it starts, with the estimate.
+    max_wall_s : float, optional
+        Budget in wall-clock seconds, estimated from the first steps' speed and refused likewise.
+    progress : callable, optional
+        Called about every ``progress_every_s`` seconds (and at the end) with a dict: ``t``,
+        ``t_end``, ``steps``, ``steps_estimate``, ``dt`` (the time step the stability bound forces),
+        ``max_change_per_s``, ``sor_unconverged_steps``, ``wall_s``.
 
     Returns
     -------
     CavityResult
+
+    Raises
+    ------
+    InvalidInputError
+        A grid below 8, or a run whose estimated steps (or wall time) exceed the budget.
     """
     n = int(n)
     if n < 8:
         raise InvalidInputError(f"cavity grid must be >= 8, got {n}")
     t_end = float(max(30.0, re / 10.0) if t_end is None else check_positive(t_end, "t_end"))
+    if int(max_steps) < 1:
+        raise InvalidInputError(f"max_steps must be >= 1, got {max_steps}")
     solver = cavity_solver(re, n, tau=tau, omega=omega, sor_tol=sor_tol, sor_max_iter=sor_max_iter)
+    est, dt0 = estimate_steps(solver, 0.0, t_end)
+    if est > max_steps:
+        raise InvalidInputError(
+            f"cavity Re = {re:g} on {n}x{n}: the stability bound forces dt = {dt0:.3g} s, so t_end = "
+            f"{t_end:g} needs at least {est:,} steps, more than the budget of {int(max_steps):,} "
+            "(lower --t-end or --grid, or raise --max-steps)")
+    min_time = min(float(check_positive(min_time, "min_time", allow_zero=True)), t_end)
+    kw = dict(steady_tol=steady_tol, min_time=min_time, min_converged_steps=int(min_converged_steps))
     t0 = _time.perf_counter()
-    run = solver.run(t_end=t_end, steady_tol=steady_tol)
+    probe = min(20, est)
+    runs = [solver.run(t_end=t_end, max_steps=probe, **kw)]
+    per_step = (_time.perf_counter() - t0) / max(int(runs[0]["steps_run"]), 1)
+    if max_wall_s is not None and est * per_step > check_positive(max_wall_s, "max_wall_s"):
+        raise InvalidInputError(
+            f"cavity Re = {re:g} on {n}x{n}: about {est:,} steps of {per_step * 1e3:.2g} ms (dt = {dt0:.3g} s "
+            f"from the stability bound) take about {est * per_step:.0f} s, more than the budget of "
+            f"{max_wall_s:g} s")
+    chunk = max(int(progress_every_s / max(per_step, 1e-9)), 1)
+    last_report = _time.perf_counter()
+
+    def report() -> None:
+        if progress is not None:
+            r = runs[-1]
+            progress({"t": float(solver.time), "t_end": t_end, "steps": sum(int(x["steps_run"]) for x in runs),
+                      "steps_estimate": est, "dt": float(r["dt"]), "max_change_per_s": float(r["max_change_per_s"]),
+                      "sor_unconverged_steps": sum(int(x["sor_unconverged_steps"]) for x in runs),
+                      "wall_s": _time.perf_counter() - t0})
+
+    while not runs[-1]["steady"] and solver.time < t_end - 1e-12:
+        if _time.perf_counter() - last_report >= progress_every_s:
+            report()
+            last_report = _time.perf_counter()
+        runs.append(solver.run(t_end=t_end, max_steps=chunk, **kw))
+    report()
     wall = _time.perf_counter() - t0
+    run = dict(runs[-1])
+    for key in ("steps_run", "sor_iterations_total", "sor_unconverged_steps"):
+        run[key] = sum(int(x[key]) for x in runs)
     h = 1.0 / n
     centres = (np.arange(n) + 0.5) * h
     y = np.concatenate(([0.0], centres, [1.0]))

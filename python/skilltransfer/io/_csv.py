@@ -2,7 +2,8 @@
 
 Columns: ``arm, time, x, y[, z]`` then, where present on the pose clock,
 ``r00..r22`` (rotation, row-major), ``fx fy fz``, ``tx ty tz``, ``gripper_angle``,
-``gripper_closed``. Streams on clocks of their own are resampled onto the pose clock on write
+``gripper_closed`` (``0`` or ``1``; anything else is an error, never coerced to a bool).
+Streams on clocks of their own are resampled onto the pose clock on write
 (CSV has one clock per row); use NPZ to keep multi-rate streams as recorded. Metadata goes in a
 first comment line ``# {json}``.
 """
@@ -88,26 +89,36 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
     if lines[0].startswith("#"):
         try:
             metadata = json.loads(lines[0][1:].strip() or "{}")
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, RecursionError) as exc:
             raise DataFormatError(f"{p}, line 1: metadata comment is not JSON ({exc})") from None
+        if not isinstance(metadata, dict):
+            raise DataFormatError(f"{p}, line 1: metadata comment must be a JSON object {{...}}, "
+                                  f"got {type(metadata).__name__}")
         start = 1
     reader = csv.reader(lines[start:])
-    try:
-        header = next(reader)
-    except StopIteration:
-        raise DataFormatError(f"{p}: no header line") from None
-    need = ["arm", "time", "x", "y"]
-    if header[:4] != need:
-        raise DataFormatError(f"{p}, line {start + 1}: header must start with {','.join(need)}, got {header[:4]}")
-    idx = {c: i for i, c in enumerate(header)}
     rows: dict[str, list[list[str]]] = {}
-    for lineno, row in enumerate(reader, start=start + 2):
-        if not row:
-            continue
-        if len(row) != len(header):
-            raise DataFormatError(f"{p}, line {lineno}: {len(row)} fields, header has {len(header)}")
-        rows.setdefault(row[0], []).append(row)
-        row.append(str(lineno))
+    try:
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise DataFormatError(f"{p}: no header line") from None
+        need = ["arm", "time", "x", "y"]
+        if header[:4] != need:
+            raise DataFormatError(f"{p}, line {start + 1}: header must start with {','.join(need)}, "
+                                  f"got {header[:4]}")
+        dup = sorted({c for c in header if header.count(c) > 1})
+        if dup:
+            raise DataFormatError(f"{p}, line {start + 1}: duplicate column(s) {dup}")
+        idx = {c: i for i, c in enumerate(header)}
+        for lineno, row in enumerate(reader, start=start + 2):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise DataFormatError(f"{p}, line {lineno}: {len(row)} fields, header has {len(header)}")
+            rows.setdefault(row[0], []).append(row)
+            row.append(str(lineno))
+    except csv.Error as exc:
+        raise DataFormatError(f"{p}, line {reader.line_num + start}: malformed CSV ({exc})") from None
     if not rows:
         raise DataFormatError(f"{p}: no data rows")
 
@@ -128,6 +139,24 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
                     ) from None
         return out
 
+    def required(rs: list[list[str]], names: list[str], arm: str) -> np.ndarray:
+        out = column(rs, names, arm)
+        if out is None:
+            raise DataFormatError(f"{p}, line {rs[0][-1]}: arm {arm!r} column(s) {names} are empty; "
+                                  "time and position are required")
+        return out
+
+    def gripper_closed(rs: list[list[str]], arm: str) -> np.ndarray | None:
+        gc = column(rs, ["gripper_closed"], arm)
+        if gc is None:
+            return None
+        bad = np.flatnonzero((gc[:, 0] != 0.0) & (gc[:, 0] != 1.0))
+        if bad.size:
+            i = int(bad[0])
+            raise DataFormatError(f"{p}, line {rs[i][-1]}: arm {arm!r} column 'gripper_closed': must be 0 "
+                                  f"or 1, got {rs[i][idx['gripper_closed']]!r}")
+        return gc[:, 0] == 1.0
+
     arms = {}
     for name, rs in rows.items():
         pos_cols = ["x", "y", "z"] if "z" in idx and any(r[idx["z"]] != "" for r in rs) else ["x", "y"]
@@ -135,13 +164,14 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
         f = column(rs, ["fx", "fy", "fz"], name)
         tq = column(rs, ["tx", "ty", "tz"], name)
         ga = column(rs, ["gripper_angle"], name)
-        gc = column(rs, ["gripper_closed"], name)
+        gc = gripper_closed(rs, name)
+        t = required(rs, ["time"], name)[:, 0]
+        pos = required(rs, pos_cols, name)
         try:
             arms[name] = ArmRecording(
-                name=name, time=column(rs, ["time"], name)[:, 0], position=column(rs, pos_cols, name),
+                name=name, time=t, position=pos,
                 orientation=None if R is None else R.reshape(-1, 3, 3), force=f, torque=tq,
-                gripper_angle=None if ga is None else ga[:, 0],
-                gripper_closed=None if gc is None else gc[:, 0].astype(bool),
+                gripper_angle=None if ga is None else ga[:, 0], gripper_closed=gc,
             )
         except InvalidInputError as exc:
             raise DataFormatError(f"{p}: {exc}") from None

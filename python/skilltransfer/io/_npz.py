@@ -12,6 +12,7 @@ import json
 import os
 import pathlib
 import zipfile
+import zlib
 
 import numpy as np
 
@@ -59,17 +60,12 @@ def load_demonstration_npz(path: str | os.PathLike[str]) -> Demonstration:
         arrays that fail validation (the message names the file and the arm/field).
     """
     p = pathlib.Path(path)
-    try:
-        # Open the file ourselves so that it is closed even when np.load fails half-way.
-        with open(p, "rb") as fh, np.load(fh, allow_pickle=False) as z:
-            files = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-        raise DataFormatError(f"{p}: not a readable NPZ archive ({exc})") from None
+    files = read_npz_arrays(p)
     if "__meta__" not in files:
         raise DataFormatError(f"{p}: not a skilltransfer demonstration (no __meta__ entry)")
     try:
         meta = json.loads(files.pop("__meta__").tobytes().decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as exc:
         raise DataFormatError(f"{p}: corrupt __meta__ entry ({exc})") from None
     if not isinstance(meta, dict) or meta.get("format") != FORMAT_NAME:
         raise DataFormatError(f"{p}: not a skilltransfer demonstration (format {meta.get('format')!r})"
@@ -80,16 +76,53 @@ def load_demonstration_npz(path: str | os.PathLike[str]) -> Demonstration:
             f"{p}: format version {version!r} is newer than this skilltransfer reads "
             f"({FORMAT_VERSION}); upgrade skilltransfer"
         )
+    arm_names = meta.get("arms", [])
+    if not isinstance(arm_names, list) or not all(isinstance(a, str) for a in arm_names):
+        raise DataFormatError(f"{p}: corrupt __meta__ entry ('arms' must be a list of arm names)")
+    metadata = meta.get("metadata", {})
+    if not isinstance(metadata, dict):
+        raise DataFormatError(f"{p}: corrupt __meta__ entry ('metadata' must be a JSON object)")
     arms: dict[str, ArmRecording] = {}
-    for name in meta.get("arms", []):
+    for name in arm_names:
         fields = {k: files.get(f"{name}/{k}") for k in _ARM_FIELDS}
         if fields["time"] is None or fields["position"] is None:
             raise DataFormatError(f"{p}: arm {name!r} lacks time or position")
+        for k, v in fields.items():
+            if v is not None and v.dtype.kind not in ("b" if k == "gripper_closed" else "biuf"):
+                raise DataFormatError(f"{p}: arm {name!r} field {k!r}: expected "
+                                      f"{'booleans' if k == 'gripper_closed' else 'numbers'}, got dtype {v.dtype}")
         try:
             arms[name] = ArmRecording(name=name, **fields)
         except InvalidInputError as exc:
             raise DataFormatError(f"{p}: {exc}") from None
     try:
-        return Demonstration(arms, meta.get("metadata", {}))
+        return Demonstration(arms, metadata)
     except InvalidInputError as exc:
         raise DataFormatError(f"{p}: {exc}") from None
+
+
+def read_npz_arrays(p: pathlib.Path) -> dict[str, np.ndarray]:
+    """Every member of the NPZ at ``p`` as an array, never unpickling.
+
+    Raises
+    ------
+    DataFormatError
+        Unreadable file, not a zip archive, a damaged member (bad CRC, corrupt deflate stream,
+        unsupported compression) or a member that is no ``.npy`` array.
+    """
+    try:
+        # Open the file ourselves so that it is closed even when np.load fails half-way.
+        with open(p, "rb") as fh:
+            z = np.load(fh, allow_pickle=False)
+            if not isinstance(z, np.lib.npyio.NpzFile):
+                raise DataFormatError(f"{p}: not an NPZ archive (a single .npy array)")
+            with z:
+                files = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error,
+            NotImplementedError) as exc:
+        # zlib.error: a corrupt deflate stream; NotImplementedError: an unsupported compression.
+        raise DataFormatError(f"{p}: not a readable NPZ archive ({type(exc).__name__}: {exc})") from None
+    for k, v in files.items():
+        if not isinstance(v, np.ndarray):
+            raise DataFormatError(f"{p}: member {k!r} is not a .npy array")
+    return files

@@ -128,16 +128,42 @@ class FrameSpec:
         return pose_to_matrix(self.pose)
 
 
-def pose_to_matrix(pose: Sequence[float]) -> np.ndarray:
-    """4x4 transform from ``x, y, z[, rx, ry, rz]`` (metres, rotation vector in radians)."""
+#: A frame further than this from the world origin is a unit mistake (millimetres typed as
+#: metres), not a pose in a surgical workcell whose instruments reach a few decimetres [m].
+MAX_FRAME_TRANSLATION_M = 2.0
+#: A rotation vector longer than a full turn is degrees typed as radians [rad].
+MAX_ROTATION_VECTOR_RAD = 2 * np.pi
+
+
+def pose_to_matrix(pose: Sequence[float], *, name: str = "pose") -> np.ndarray:
+    """4x4 transform from ``x, y, z[, rx, ry, rz]`` (metres, rotation vector in radians).
+
+    Raises
+    ------
+    InvalidInputError
+        Not 3 or 6 finite numbers, a translation beyond :data:`MAX_FRAME_TRANSLATION_M`
+        (millimetres given?) or a rotation vector longer than 2π (degrees given?); the message
+        starts with ``name``.
+    """
     from scipy.spatial.transform import Rotation
 
-    p = [float(v) for v in pose]
+    try:
+        p = [float(v) for v in pose]
+    except (TypeError, ValueError):
+        raise InvalidInputError(f"{name}: expected 3 or 6 numbers x,y,z[,rx,ry,rz], got {pose!r}") from None
     if len(p) not in (3, 6) or not all(np.isfinite(p)):
-        raise InvalidInputError(f"pose: expected 3 or 6 finite numbers x,y,z[,rx,ry,rz], got {list(pose)!r}")
+        raise InvalidInputError(f"{name}: expected 3 or 6 finite numbers x,y,z[,rx,ry,rz], got {list(pose)!r}")
+    dist = float(np.linalg.norm(p[:3]))
+    if dist > MAX_FRAME_TRANSLATION_M:
+        raise InvalidInputError(f"{name}: translation {p[:3]} is {dist:.3g} m from the origin, more than "
+                                f"{MAX_FRAME_TRANSLATION_M:g} m; give metres (millimetres typed?)")
     T = np.eye(4)
     T[:3, 3] = p[:3]
     if len(p) == 6:
+        angle = float(np.linalg.norm(p[3:]))
+        if angle > MAX_ROTATION_VECTOR_RAD:
+            raise InvalidInputError(f"{name}: rotation vector {p[3:]} has norm {angle:.3g} rad, more than a "
+                                    "full turn (2π); rx, ry, rz are a rotation vector in radians (degrees typed?)")
         T[:3, :3] = Rotation.from_rotvec(p[3:]).as_matrix()
     return T
 
@@ -253,6 +279,11 @@ def _topological(tasklets: Sequence[TaskletSpec], deps: Mapping[str, set[str]]) 
     return order
 
 
+def _toml_type(value: Any) -> str:
+    return {list: "array", dict: "table", str: "string", bool: "boolean", int: "integer",
+            float: "float"}.get(type(value), type(value).__name__)
+
+
 def _where(source_name: str, what: str) -> str:
     return f"{source_name}: {what}" if source_name else what
 
@@ -291,17 +322,28 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
     if len(set(arms)) != len(arms):
         raise TemplateError(W(f"[task].arms: duplicate arm names in {arms}"))
     default_frame = task.get("frame", "world")
+    if not isinstance(default_frame, str):
+        raise TemplateError(W(f"[task].frame: expected a frame name, got {default_frame!r}"))
     frames: dict[str, FrameSpec] = {"world": FrameSpec("world", (0.0, 0.0, 0.0))}
-    for fname, ftab in (doc.get("frames") or {}).items():
+    frame_tables = doc.get("frames", {})
+    if not isinstance(frame_tables, dict):
+        raise TemplateError(W("frames: expected [frames.<name>] tables with pose = [x, y, z(, rx, ry, rz)], "
+                              f"got a {_toml_type(frame_tables)}"))
+    for fname, ftab in frame_tables.items():
         if not isinstance(ftab, dict) or "pose" not in ftab:
             raise TemplateError(W(f"[frames.{fname}]: expected a table with pose = [x, y, z(, rx, ry, rz)]"))
+        if not isinstance(ftab["pose"], list):
+            raise TemplateError(W(f"[frames.{fname}].pose: expected an array [x, y, z(, rx, ry, rz)], "
+                                  f"got a {_toml_type(ftab['pose'])}"))
         try:
-            pose_to_matrix(ftab["pose"])
-        except (InvalidInputError, TypeError, ValueError) as exc:
-            raise TemplateError(W(f"[frames.{fname}].pose: {exc}")) from None
+            pose_to_matrix(ftab["pose"], name=f"[frames.{fname}].pose")
+        except InvalidInputError as exc:
+            raise TemplateError(W(str(exc))) from None
         frames[fname] = FrameSpec(fname, tuple(float(v) for v in ftab["pose"]))
     if default_frame not in frames:
         raise TemplateError(W(f"[task].frame: unknown frame {default_frame!r}; frames are {sorted(frames)}"))
+    if not isinstance(doc.get("events", {}), dict):
+        raise TemplateError(W(f"events: expected an [events] table, got a {_toml_type(doc['events'])}"))
     try:
         events = EventConfig.from_mapping(doc.get("events") or {})
     except (InvalidInputError, TypeError, ValueError) as exc:
@@ -334,6 +376,9 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
             if not isinstance(tid, str) or not tid:
                 raise TemplateError(W(f"{where}: missing id"))
             where = f"tasklet {tid!r} ({where})"
+            for key in ("type", "end_event", "start_event", "follows", "frame"):
+                if key in item and not isinstance(item[key], str):
+                    raise TemplateError(W(f"{where}: {key} must be a string, got a {_toml_type(item[key])}"))
             ttype = item.get("type")
             if ttype not in known_types:
                 raise TemplateError(W(f"{where}: unknown tasklet type {ttype!r}; "
@@ -378,6 +423,8 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
             raise TemplateError(W(f"tasklet {s.id!r}: follows {s.follows!r} on the same arm {s.arm!r}; "
                                   "a synchronised tasklet follows another arm"))
     smoothing = doc.get("smoothing") or {}
+    if not isinstance(smoothing, dict):
+        raise TemplateError(W(f"smoothing: expected a [smoothing] table, got a {_toml_type(smoothing)}"))
     try:
         from ._smoothing import SmoothingConfig
 

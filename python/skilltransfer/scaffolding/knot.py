@@ -199,7 +199,7 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
     kb = result.knowledge_base
     if kb is None:
         raise InvalidInputError("no demonstration was accepted; nothing to instantiate")
-    kb.save(out / "knowledge_base")
+    kb_json, kb_npz = kb.save(out / "knowledge_base")
 
     demo_rows = []
     for d, o in zip(demos, result.outcomes):
@@ -280,7 +280,7 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
                           "transitions": _jsonable(inst.transitions), "planner": sim_note if planner else "direct",
                           "generators": _jsonable(inst.generator_info)},
         "deviation_from_nominal": deviation,
-        "outputs": ["report.json", "trajectory.npz", "knowledge_base.json", "knowledge_base.npz",
+        "outputs": ["report.json", "trajectory.npz", kb_json.name, kb_npz.name,
                     "events.png", "segmentation.png", "instantiated.png"],
     }
     if execute is not None:

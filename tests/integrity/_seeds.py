@@ -1,0 +1,133 @@
+"""Real files the loader fuzz mutates.
+
+JIGSAWS: one real trial (kinematics, transcription, meta line) read from the shared archive at
+test time and cut to its first 10 s (the recordings are never copied into the repository); when
+the archive is absent, the synthetic JIGSAWS writer stands in. NPZ and CSV: that trial saved by
+skilltransfer (with a force stream and a gripper state added so every column kind is present).
+Templates: the shipped examples. Knowledge base: a learned base written by ``KnowledgeBase.save``.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import pathlib
+import tarfile
+
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+ARCHIVE = ROOT.parent / "shared" / "data" / "jigsaws" / "Needle_Passing.tar.xz"
+TRIAL = "Needle_Passing_B001"
+N_FRAMES = 90  # 3 s at 30 Hz
+
+
+def jigsaws_files() -> dict[str, str]:
+    """``kinematics``, ``transcription`` and ``meta`` text of one trial (first 10 s) and ``source``."""
+    if ARCHIVE.is_file():
+        want = {f"Needle_Passing/kinematics/AllGestures/{TRIAL}.txt": "kinematics",
+                f"Needle_Passing/transcriptions/{TRIAL}.txt": "transcription",
+                "Needle_Passing/meta_file_Needle_Passing.txt": "meta"}
+        out: dict[str, str] = {}
+        with tarfile.open(ARCHIVE, "r:xz") as tf:
+            for member in tf:  # stream; stop once the three files are read
+                if member.name in want:
+                    fh = tf.extractfile(member)
+                    assert fh is not None
+                    out[want[member.name]] = fh.read().decode("utf-8")
+                    if len(out) == len(want):
+                        break
+        if len(out) == len(want):
+            out["source"] = f"{ARCHIVE.name}:{TRIAL}"
+            return _cut(out)
+    import tempfile
+
+    from skilltransfer.synthetic import generate_jigsaws_trial
+
+    with tempfile.TemporaryDirectory() as d:
+        files = generate_jigsaws_trial(pathlib.Path(d) / "Needle_Passing", TRIAL, seed=3, skill_level="E")
+        out = {"kinematics": pathlib.Path(files["kinematics"]).read_text()}
+        task = pathlib.Path(files["kinematics"]).parents[2]
+        out["transcription"] = (task / "transcriptions" / f"{TRIAL}.txt").read_text()
+        out["meta"] = next(task.glob("meta_file_*.txt")).read_text()
+    out["source"] = "synthetic"
+    return _cut(out)
+
+
+def _cut(files: dict[str, str]) -> dict[str, str]:
+    """A window of N_FRAMES frames around the first gesture boundary, gestures renumbered into it."""
+    rows = [ln for ln in files["kinematics"].splitlines() if ln.strip()]
+    gestures = [ln.split() for ln in files["transcription"].splitlines() if len(ln.split()) == 3]
+    first = max(min(int(g[1]) for g in gestures) - N_FRAMES // 2, 0) if gestures else 0
+    kin = rows[first:first + N_FRAMES]
+    kept = []
+    for a, b, g in gestures:
+        a, b = max(int(a) - first, 1), min(int(b) - first, len(kin))
+        if a <= b:
+            kept.append(f"{a} {b} {g}")
+    meta = [ln for ln in files["meta"].splitlines() if ln.split()[:1] == [TRIAL]]
+    return {**files, "kinematics": "\n".join(kin) + "\n", "transcription": "\n".join(kept) + "\n",
+            "meta": "\n".join(meta) + "\n"}
+
+
+def write_jigsaws(root: pathlib.Path, files: dict[str, bytes]) -> pathlib.Path:
+    """Write a trial in the dataset's layout; returns the kinematics file."""
+    task = root / "Needle_Passing"
+    kin = task / "kinematics" / "AllGestures" / f"{TRIAL}.txt"
+    tr = task / "transcriptions" / f"{TRIAL}.txt"
+    for p in (kin, tr):
+        p.parent.mkdir(parents=True, exist_ok=True)
+    kin.write_bytes(files["kinematics"])
+    tr.write_bytes(files["transcription"])
+    (task / "meta_file_Needle_Passing.txt").write_bytes(files["meta"])
+    return kin
+
+
+def demonstration(jig: dict[str, str]):
+    """The real trial as a Demonstration with every stream kind skilltransfer stores."""
+    import tempfile
+
+    from skilltransfer.io import load_jigsaws_trial
+
+    with tempfile.TemporaryDirectory() as d:
+        demo = load_jigsaws_trial(write_jigsaws(pathlib.Path(d), {k: v.encode() for k, v in jig.items()
+                                                                 if k != "source"}))
+    from skilltransfer import ArmRecording, Demonstration
+
+    arms = {}
+    for name, a in demo.arms.items():
+        n = a.n_samples
+        extra = {}
+        if name == "left":
+            rng = np.random.default_rng(7)
+            extra = {"force": rng.normal(0, 0.5, (n, 3)), "torque": rng.normal(0, 0.01, (n, 3)),
+                     "gripper_closed": a.gripper_angle < np.median(a.gripper_angle)}
+        arms[name] = ArmRecording(time=a.time, position=a.position, orientation=a.orientation,
+                                  gripper_angle=a.gripper_angle, **extra)
+    return Demonstration(arms, dict(demo.metadata))
+
+
+def npz_members(data: bytes) -> dict[str, np.ndarray]:
+    with np.load(io.BytesIO(data), allow_pickle=False) as z:
+        return {k: z[k] for k in z.files}
+
+
+def knowledge_base(template_path: pathlib.Path, out: pathlib.Path) -> tuple[dict, bytes]:
+    """A saved knowledge base: the JSON document and the array file's bytes."""
+    from skilltransfer.scaffolding import KnowledgeBase, load_template
+
+    tpl = load_template(template_path)
+    rng = np.random.default_rng(7)
+    features = {t.id: {"start": rng.normal(0, 0.01, 3), "end": rng.normal(0, 0.01, 3), "duration_s": 1.5,
+                       "points": rng.normal(0, 0.01, (20, 3)), "optional": None, "name": t.type}
+                for t in tpl.tasklets}
+    demo_features = {t.id: [features[t.id], features[t.id]] for t in tpl.tasklets[:2]}
+    timing = {t.id: {"duration_s": 1.5, "duration_s_std": 0.1, "chunk_before_s": 0.2,
+                     "chunk_before_s_std": 0.05} for t in tpl.tasklets}
+    kb = KnowledgeBase(template=tpl, features=features, demo_features=demo_features, timing=timing,
+                       demonstrations=[{"name": "a.npz", "accepted": True},
+                                       {"name": "b.npz", "accepted": False, "tasklet": "x", "reason": "r"}],
+                       general={"linear": {"class": "a.B", "distribution": "d", "generator": "line"}},
+                       info={"version": "test"})
+    jpath, apath = kb.save(out / "kb")
+    return json.loads(jpath.read_text()), apath.read_bytes()

@@ -1,0 +1,109 @@
+"""Knowledge-base storage integrity (issue 9): a failed save keeps the previous base loadable,
+keys with ``/`` cannot collide, ``None`` features survive, and a hostile ``npz`` field is refused."""
+
+from __future__ import annotations
+
+import json
+import pathlib
+
+import numpy as np
+import pytest
+from skilltransfer.errors import InvalidInputError
+from skilltransfer.scaffolding import KnowledgeBase, KnowledgeBaseError, load_template
+from skilltransfer.scaffolding import _knowledge
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+@pytest.fixture(scope="module")
+def template():
+    return load_template(ROOT / "examples/templates/three_instrument_knot.toml")
+
+
+def _kb(template, value: float) -> KnowledgeBase:
+    return KnowledgeBase(template=template,
+                         features={"pull_needle": {"direction": np.array([value, 0.0, 1.0]), "length_m": value}})
+
+
+def test_failed_json_write_keeps_previous_base_loadable(template, tmp_path, monkeypatch):
+    _kb(template, 1.0).save(tmp_path / "kb")
+
+    def fail(path, text):  # the second write of a save (the JSON) fails, e.g. disk full
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(_knowledge, "atomic_write_text", fail)
+    with pytest.raises(OSError):
+        _kb(template, 2.0).save(tmp_path / "kb")
+    monkeypatch.undo()
+    back = KnowledgeBase.load(tmp_path / "kb")  # the previous pair, intact
+    assert back.features["pull_needle"]["length_m"] == 1.0
+    np.testing.assert_array_equal(back.features["pull_needle"]["direction"], [1.0, 0.0, 1.0])
+    # The next successful save wins and tidies the orphaned array file of the failed one.
+    _kb(template, 3.0).save(tmp_path / "kb")
+    assert KnowledgeBase.load(tmp_path / "kb").features["pull_needle"]["length_m"] == 3.0
+    assert len(list(tmp_path.glob("kb.*.npz"))) == 1
+
+
+def test_failed_array_write_keeps_previous_base_loadable(template, tmp_path, monkeypatch):
+    _kb(template, 1.0).save(tmp_path / "kb")
+    monkeypatch.setattr(_knowledge, "atomic_write_bytes",
+                        lambda path, data: (_ for _ in ()).throw(OSError(5, "I/O error", str(path))))
+    with pytest.raises(OSError):
+        _kb(template, 2.0).save(tmp_path / "kb")
+    monkeypatch.undo()
+    assert KnowledgeBase.load(tmp_path / "kb").features["pull_needle"]["length_m"] == 1.0
+
+
+def test_legacy_array_file_name_still_loads(template, tmp_path):
+    jpath, apath = _kb(template, 1.5).save(tmp_path / "kb")
+    doc = json.loads(jpath.read_text())
+    apath.rename(tmp_path / "kb.npz")
+    doc["npz"] = "kb.npz"
+    jpath.write_text(json.dumps(doc))
+    assert KnowledgeBase.load(jpath).features["pull_needle"]["length_m"] == 1.5
+
+
+def test_slash_in_feature_key_cannot_overwrite_another(template, tmp_path):
+    a, b, c = np.array([1.0, 2.0]), np.array([3.0]), np.array([4.0, 5.0, 6.0])
+    feats = {"pull_needle": {"a/b": a, "a": {"b": b}, "a%2Fb": c}}
+    KnowledgeBase(template=template, features=feats).save(tmp_path / "kb")
+    back = KnowledgeBase.load(tmp_path / "kb").features["pull_needle"]
+    np.testing.assert_array_equal(back["a/b"], a)
+    np.testing.assert_array_equal(back["a"]["b"], b)
+    np.testing.assert_array_equal(back["a%2Fb"], c)
+
+
+def test_none_and_non_finite_features_round_trip(template, tmp_path):
+    feats = {"pull_needle": {"optional": None, "nan": float("nan"), "np_nan": np.float64("nan"),
+                             "inf": np.float32("inf"), "nested": [None, 1, {"x": None}]}}
+    jpath, _ = KnowledgeBase(template=template, features=feats).save(tmp_path / "kb")
+    assert json.loads(jpath.read_text())["features"]["pull_needle"]["optional"] is None  # JSON null
+    back = KnowledgeBase.load(tmp_path / "kb").features["pull_needle"]
+    assert back["optional"] is None and back["nested"] == [None, 1, {"x": None}]
+    assert np.isnan(back["nan"]) and np.isnan(back["np_nan"]) and back["inf"] == np.inf
+
+
+@pytest.mark.parametrize("bad", [np.array([None, 1.0], dtype=object), object(), {1: 2.0}])
+def test_unstorable_feature_named(template, tmp_path, bad):
+    with pytest.raises(InvalidInputError, match="knowledge base features/pull_needle/bad"):
+        KnowledgeBase(template=template, features={"pull_needle": {"bad": bad}}).save(tmp_path / "kb")
+    assert not list(tmp_path.iterdir())  # nothing written
+
+
+@pytest.mark.parametrize("npz", ["/etc/passwd", "../kb.npz", "sub/kb.npz", "", 7, None, [".."], "."])
+def test_npz_field_must_be_a_bare_file_name(template, tmp_path, npz):
+    jpath, _ = _kb(template, 1.0).save(tmp_path / "kb")
+    doc = json.loads(jpath.read_text())
+    doc["npz"] = npz
+    jpath.write_text(json.dumps(doc))
+    with pytest.raises(KnowledgeBaseError, match=r"kb\.json: field 'npz' must be the bare name"):
+        KnowledgeBase.load(jpath)
+
+
+def test_array_reference_of_wrong_type(template, tmp_path):
+    jpath, _ = _kb(template, 1.0).save(tmp_path / "kb")
+    doc = json.loads(jpath.read_text())
+    doc["features"]["pull_needle"]["direction"] = {"__array__": ["not", "a", "name"]}
+    jpath.write_text(json.dumps(doc))
+    with pytest.raises(KnowledgeBaseError, match="referenced by kb.json is missing"):
+        KnowledgeBase.load(jpath)
