@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
     kb = KnowledgeBase.load(args.kb)
     planner = None
     if args.plan:
-        from ..scaffolding.knot import _planner_from_sim, sim_tools
+        from ..pipelines.knot import _planner_from_sim, sim_tools
 
         _, plan, note = sim_tools()
         if plan is None:
