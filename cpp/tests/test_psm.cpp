@@ -113,10 +113,13 @@ TEST(Psm, InversePoseRoundTrip) {
     const Eigen::Matrix4d T = arm.forward(q);
     const Vector6d r = arm.inverse_pose(T);
     const Eigen::Matrix4d Tr = arm.forward(r);
-    EXPECT_LT((Tr.topRightCorner<3, 1>() - T.topRightCorner<3, 1>()).norm(), 1e-9);
-    EXPECT_LT(log_so3(Tr.topLeftCorner<3, 3>() * T.topLeftCorner<3, 3>().transpose()).norm(),
-              1e-9);
-    ++solved;
+    const double e_pos = (Tr.topRightCorner<3, 1>() - T.topRightCorner<3, 1>()).norm();
+    const double e_rot =
+        log_so3(Tr.topLeftCorner<3, 3>() * T.topLeftCorner<3, 3>().transpose()).norm();
+    EXPECT_LT(e_pos, 1e-9);
+    EXPECT_LT(e_rot, 1e-9);
+    // Counted only when the pose is reproduced: the count can fail, unlike an unconditional ++.
+    if (e_pos < 1e-9 && e_rot < 1e-9 && r.allFinite()) ++solved;
   }
   EXPECT_EQ(solved, 100);
 }

@@ -14,7 +14,7 @@ from skilltransfer.cli import main
 def test_plugins_json_lists_every_kind(capsys):
     assert main(["plugins", "--json"]) == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data) == {"tasklets", "segmenters", "guidance"}
+    assert set(data) - {"broken"} == {"tasklets", "segmenters", "guidance"} and data["broken"] == []
     assert "linear" in data["tasklets"] and "velocity_threshold" in data["segmenters"]
     assert "proportional" in data["guidance"]
 

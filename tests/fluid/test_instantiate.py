@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from skilltransfer.errors import InvalidInputError
-from skilltransfer.metrics import distance_to_polyline
 from skilltransfer.fluid import (
     FluidConfig,
     Instantiation,
@@ -65,12 +64,31 @@ def test_synthetic_shapes_follow_the_demonstration(results, name):
     assert abs(m["duration_error_s"]) <= 0.5
     assert not m["vortex_captured"]
     assert m["sor_unconverged_steps"] == 0
-    # Independent recomputation of the deviation metric.
-    dev = distance_to_polyline(r.position, p)
-    assert m["max_deviation_m"] == pytest.approx(dev.max(), rel=1e-9)
+    # Independent recomputation of the deviation metric: brute-force point-to-segment distances
+    # (closed form, numpy), not the C++ distance_to_polyline that produced the metric.
+    dev = _brute_distance_to_polyline(r.position, p)
+    assert m["max_deviation_m"] == pytest.approx(dev.max(), rel=1e-9, abs=1e-12)
     # The particle also moves with the demonstration in time (not only along its path).
     demo_at = np.column_stack([np.interp(r.time, t, p[:, 0]), np.interp(r.time, t, p[:, 1])])
     assert np.median(np.linalg.norm(r.position - demo_at, axis=1)) <= 0.1 * ext
+
+
+def _brute_distance_to_polyline(points: np.ndarray, polyline: np.ndarray) -> np.ndarray:
+    """min over segments of |x - (a + clip(t) (b - a))|, every point against every segment."""
+    a, b = polyline[:-1], polyline[1:]
+    ab = b - a
+    out = np.empty(len(points))
+    for i, x in enumerate(points):
+        t = np.clip(np.einsum("ij,ij->i", x - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+        out[i] = np.sqrt(np.min(np.sum((a + t[:, None] * ab - x) ** 2, axis=1)))
+    return out
+
+
+def test_brute_force_distance_is_right():
+    # Closed form: unit-square polyline, points at known distances.
+    sq = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0]])
+    pts = np.array([[0.5, -0.25], [2.0, 0.5], [1.0, 2.0], [0.5, 0.5]])
+    np.testing.assert_allclose(_brute_distance_to_polyline(pts, sq), [0.25, 1.0, 1.0, 0.5])
 
 
 def test_output_is_sampled_at_the_controller_rate(results):

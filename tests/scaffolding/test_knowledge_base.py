@@ -44,7 +44,7 @@ def _equal(a, b):
 
 def test_round_trip(kb, tmp_path):
     jpath, npath = kb.save(tmp_path / "knot")
-    assert jpath.name == "knot.json" and npath.name == "knot.npz"
+    assert jpath.name == "knot.json" and npath.name.startswith("knot.") and npath.suffix == ".npz"  # content-addressed
     back = KnowledgeBase.load(tmp_path / "knot.json")
     _equal(kb.features, back.features)
     _equal(kb.demo_features, back.demo_features)

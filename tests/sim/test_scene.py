@@ -85,6 +85,29 @@ def test_knot_demonstration_shaft_through_trocar_every_step():
     np.testing.assert_allclose(res.executed["left"].position, res.measured["left"])
 
 
+def _fcl_organ_clearance(executed, rep, arm, time_s) -> float:
+    """Clearance of ``arm``'s instrument to the organ at ``time_s``, computed with python-fcl alone."""
+    import fcl
+    from scipy.spatial.transform import Rotation
+
+    from skilltransfer.sim import INSTRUMENT, ORGAN_SEMI_AXES, TROCAR_POINTS
+
+    rec = executed[arm]
+    i = int(np.argmin(np.abs(rec.time - time_s)))
+    tip = rec.position[i]
+    d = (tip - np.array(TROCAR_POINTS[arm])) / np.linalg.norm(tip - np.array(TROCAR_POINTS[arm]))
+    organ = fcl.CollisionObject(fcl.Ellipsoid(*ORGAN_SEMI_AXES), fcl.Transform(np.eye(3), np.array(rep["organ_position"])))
+    out = np.inf
+    for length, start, radius in ((INSTRUMENT.shaft_length, INSTRUMENT.jaw_length, INSTRUMENT.shaft_radius),
+                                  (INSTRUMENT.jaw_length, 0.0, INSTRUMENT.jaw_radius)):
+        seg_len = length - start if start else length
+        centre = tip - d * (start + 0.5 * seg_len) if start else tip - d * 0.5 * length
+        R = Rotation.align_vectors([d], [[0.0, 0.0, 1.0]])[0].as_matrix()
+        cap = fcl.CollisionObject(fcl.Capsule(radius, seg_len), fcl.Transform(R, centre))
+        out = min(out, fcl.distance(cap, organ, fcl.DistanceRequest(), fcl.DistanceResult()))
+    return float(out)
+
+
 def test_execution_report_and_files(tmp_path):
     from skilltransfer.io import load_demonstration
 
@@ -96,9 +119,15 @@ def test_execution_report_and_files(tmp_path):
     assert rep["rcm_error_max_m"] < 1e-6
     for a in ("left", "right"):
         assert rep["arms"][a]["tracking_error_m"]["max"] < 1e-6
-    # The reported organ clearance equals an independent python-fcl evaluation at its tick.
+    # The reported organ clearance equals an independent python-fcl evaluation at its tick: the
+    # executed tip read back from executed.npz, the shaft aimed through the arm's trocar point,
+    # shaft and jaw capsules and the organ ellipsoid built here with fcl directly (not through
+    # ClearanceMonitor), distance by fcl.distance.
     organ = rep["zones"]["organ"]
     assert organ["min_clearance_m"] > organ["margin_m"]
+    ex = load_demonstration(tmp_path / "executed.npz")
+    assert _fcl_organ_clearance(ex, rep, organ["arm_at_min"], organ["time_at_min_s"]) == pytest.approx(
+        organ["min_clearance_m"], abs=2e-5)
     on_disk = json.loads((tmp_path / "report.json").read_text())
     assert on_disk["collisions"]["total"] == 0 and on_disk["files"]["snapshot"] == "snapshot.png"
     ex = load_demonstration(tmp_path / "executed.npz")

@@ -419,7 +419,9 @@ def test_steering_motion_speed_is_width_times_minimum_jerk_envelope():
     want = dsigma / 2.0 * np.interp(s_t, sl, w) * Q
     inner = slice(50, -50)
     np.testing.assert_allclose(v[inner], want[inner], rtol=2e-2, atol=1e-4)
-    np.testing.assert_allclose(x[0], path[0]) and np.testing.assert_allclose(x[-1], path[-1])
+    # Two statements: ``assert_allclose(...) and assert_allclose(...)`` never ran the second.
+    np.testing.assert_allclose(x[0], path[0], atol=1e-12)
+    np.testing.assert_allclose(x[-1], path[-1], atol=1e-12)
 
 
 def test_tight_loop_sections_are_slower():
