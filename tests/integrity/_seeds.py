@@ -93,6 +93,8 @@ def demonstration(jig: dict[str, str]):
         demo = load_jigsaws_trial(write_jigsaws(pathlib.Path(d), {k: v.encode() for k, v in jig.items()
                                                                  if k != "source"}))
     from skilltransfer import ArmRecording, Demonstration
+    from skilltransfer.demonstration import JointStream
+    from skilltransfer.labels import LabelTrack
 
     arms = {}
     for name, a in demo.arms.items():
@@ -100,11 +102,22 @@ def demonstration(jig: dict[str, str]):
         extra = {}
         if name == "left":
             rng = np.random.default_rng(7)
+            # Joint states on the pose clock and actuation on a clock of its own (platform contracts).
+            q = np.column_stack([0.1 * np.sin(a.time), 0.2 * np.cos(a.time), 0.05 + 0.01 * a.time])
+            t_act = np.linspace(a.time[0], a.time[-1], 2 * n)
             extra = {"force": rng.normal(0, 0.5, (n, 3)), "torque": rng.normal(0, 0.01, (n, 3)),
-                     "gripper_closed": a.gripper_angle < np.median(a.gripper_angle)}
+                     "gripper_closed": a.gripper_angle < np.median(a.gripper_angle),
+                     "joints": JointStream(q, ("yaw", "pitch", "insertion"), ("rad", "rad", "m")),
+                     "actuation": JointStream(np.column_stack([np.sin(t_act), np.cos(t_act)]), ("m1", "m2"),
+                                              ("rad", "rad"), t_act)}
         arms[name] = ArmRecording(time=a.time, position=a.position, orientation=a.orientation,
                                   gripper_angle=a.gripper_angle, **extra)
-    return Demonstration(arms, dict(demo.metadata))
+    T = np.eye(4)
+    T[:3, :3] = [[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = [0.01, -0.02, 0.08]
+    t0, t1 = demo["left"].time[0], demo["left"].time[-1]
+    phases = LabelTrack(np.array([t0, t0 + 0.4 * (t1 - t0)]), np.array([t0 + 0.3 * (t1 - t0), t1]), ("reach", "pull"))
+    return Demonstration(arms, dict(demo.metadata), {**dict(demo.labels), "phases": phases}, {"organ": T})
 
 
 def npz_members(data: bytes) -> dict[str, np.ndarray]:

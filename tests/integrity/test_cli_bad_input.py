@@ -113,7 +113,7 @@ def test_knowledge_base_npz_field_holding_a_path(tmp_path, capsys):
     doc["npz"] = str(tmp_path / "elsewhere" / "kb.npz")
     jpath.write_text(json.dumps(doc))
     assert main(["instantiate", str(jpath), "--out", str(tmp_path / "t.npz")]) == 2
-    _one_error_line(capsys.readouterr().err, "kb.json", "field 'npz' must be the bare name")
+    _one_error_line(capsys.readouterr().err, "kb.json", "field 'npz' must be a file name beside the JSON")
 
 
 def test_unwritable_output_path_is_one_line(tmp_path, capsys):

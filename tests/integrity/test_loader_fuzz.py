@@ -1,6 +1,8 @@
 """Fuzz every loader with mutated real files: only ``SkillTransferError`` subclasses may escape.
 
-Loaders: NPZ and CSV demonstrations (through :func:`skilltransfer.io.load_demonstration`), a
+Loaders: NPZ and CSV demonstrations (through :func:`skilltransfer.io.load_demonstration`; the
+seeds carry every stream the platform stores: pose, orientation, force/torque, gripper angle and
+state, joint and actuation streams, label tracks and frames), a
 JIGSAWS trial in the dataset's layout (kinematics, transcription or meta file mutated), task
 templates, and knowledge bases (the JSON mutated; or the array file mutated with the JSON's
 checksum updated so the mutation reaches the array reader instead of stopping at the checksum).
@@ -73,14 +75,17 @@ def seeds():
         pathlib.Path(report).write_text(json.dumps(summary, indent=1) + "\n")
 
 
-def _run(loader: str, fn, *args) -> None:
+def _run(loader: str, fn, path: pathlib.Path) -> None:
     COUNTS[loader]["cases"] += 1
     try:
-        fn(*args)
+        fn(path)
     except SkillTransferError as exc:
         COUNTS[loader][type(exc).__name__] += 1
-        assert str(exc).strip(), "an error must say what is wrong"
-        assert "\n" not in str(exc).strip(), f"one line, got {exc!s}"
+        msg = str(exc).strip()
+        assert "\n" not in msg, f"one line, got {msg}"
+        # It names the file (the one loaded or, for a JIGSAWS trial, its transcription/meta file).
+        assert path.name in msg or (loader == "jigsaws" and _seeds.TRIAL in msg) \
+            or "meta_file_" in msg or path.parent.name in msg, f"the message must name the file: {msg}"
     else:
         COUNTS[loader]["loaded"] += 1
 
@@ -92,7 +97,13 @@ def test_seeds_load(seeds):
 
     for name, data in (("seed.npz", seeds.npz), ("seed.csv", seeds.csv_text.encode())):
         (seeds.dir / name).write_bytes(data)
-        assert load_demonstration(seeds.dir / name).arm_names == ["left", "right"]
+        demo = load_demonstration(seeds.dir / name)
+        assert demo.arm_names == ["left", "right"]
+        # Every stream kind the platform stores is in the seeds, so the fuzz mutates it too.
+        assert set(demo.labels) == {"gestures", "phases"} and set(demo.frames) == {"organ"}
+        left = demo["left"]
+        assert left.joints is not None and left.actuation is not None and left.force is not None
+        assert left.gripper_closed is not None and left.orientation is not None
     kin = _seeds.write_jigsaws(seeds.dir / "jig", {k: seeds.jigsaws[k].encode()
                                                    for k in ("kinematics", "transcription", "meta")})
     assert load_demonstration(kin).duration > 2.9
