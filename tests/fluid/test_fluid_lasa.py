@@ -9,26 +9,7 @@ import pytest
 
 from skilltransfer.cli import main
 from skilltransfer.datasets import lasa
-from skilltransfer.fluid import instantiate_primitive
 from skilltransfer.fluid._lasa import reproduction_metrics
-
-SHAPES = ["Angle", "GShape", "Sshape"]
-
-
-@pytest.mark.parametrize("name", SHAPES)
-def test_shapes_are_reproduced(name):
-    for demo in lasa(name)[:2]:
-        arm = demo.arms["hand"]
-        ext = np.ptp(arm.position, axis=0).max()
-        r = instantiate_primitive(arm.position, arm.time)
-        m = r.metrics
-        assert m["max_deviation_m"] <= 0.05 * ext
-        assert m["end_point_error_m"] <= 0.1 * ext
-        assert not m["vortex_captured"]
-        rep = reproduction_metrics(arm.time, arm.position, r.time, r.position)
-        assert rep["rmse_m"] <= 0.1 * ext
-        assert rep["dtw_m"] > 0 and rep["swept_area_m2"] > 0
-
 
 def test_metrics_of_the_demonstration_itself_are_zero():
     arm = lasa("Angle")[0].arms["hand"]
@@ -53,24 +34,51 @@ def test_reproduce_cli_unknown_shape_is_a_clean_error(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
 
 
+# docs/fluid.md, "LASA handwriting dataset" table: means over the 7 demonstrations [mm, mm², mm].
+PUBLISHED_ROWS = {  # shape: (RMSE, DTW, swept area, max deviation, end-point error)
+    "Angle": (1.30, 245, 21.7, 0.45, 0.29),
+    "GShape": (1.72, 347, 41.5, 0.82, 0.41),
+    "Sshape": (2.02, 311, 43.8, 0.60, 0.26),
+}
+# Half a unit of the last printed digit, plus a hair: a change that would alter a printed
+# figure fails the test.
+TOL = (0.0051, 0.51, 0.051, 0.0051, 0.0051)
+
+
+def _row(summary) -> tuple[float, ...]:
+    m = summary["mean"]
+    return (m["rmse_m"] * 1e3, m["dtw_m"] * 1e3, m["swept_area_m2"] * 1e6, m["max_deviation_m"] * 1e3,
+            m["end_point_error_m"] * 1e3)
+
+
+@pytest.mark.parametrize("name", sorted(PUBLISHED_ROWS))
+def test_published_lasa_rows(name):
+    """Three rows of the docs/fluid.md table, all 7 demonstrations each, to the printed digit."""
+    from skilltransfer.fluid._lasa import fluid_method, reproduce_shape
+
+    summary, _ = reproduce_shape(lasa(name), fluid_method)
+    got = _row(summary)
+    for key, g, want, tol in zip(("rmse", "dtw", "swept", "max_dev", "end"), got, PUBLISHED_ROWS[name], TOL):
+        assert abs(g - want) <= tol, (name, key, round(g, 4), want)
+    assert summary["mean"]["vortex_captured"] == 0
+
+
 @pytest.mark.slow
-def test_every_lasa_shape_runs_and_follows_its_path():
-    """All 30 shapes (first demonstration each) instantiate without error and stay on the path.
-
-    The bound is looser than above: docs/fluid.md has the full 30 x 7 table (worst shape mean
-    of the max deviation 1.5 mm on ~45 mm shapes); the worst single first demonstration is
-    Multi_Models_3's at 9.2 % of its 28 mm extent.
-    """
+def test_every_lasa_shape_matches_the_published_means():
+    """All 30 shapes x 7 demonstrations: the README's LASA figures (mean RMSE 1.67 mm, DTW 317
+    mm, swept area 28 mm² (28.1 in docs/fluid.md), max deviation 0.76 mm with the worst shape at
+    1.5 mm (BendedLine 1.46), end-point error 0.53 mm, no vortex capture), to the printed digit."""
     from skilltransfer.datasets import lasa_names
+    from skilltransfer.fluid._lasa import fluid_method, reproduce_shape
 
-    worst = {}
+    rows, vortex = {}, 0
     for name in lasa_names():
-        arm = lasa(name)[0].arms["hand"]
-        ext = np.ptp(arm.position, axis=0).max()
-        m = instantiate_primitive(arm.position, arm.time).metrics
-        assert np.isfinite(m["max_deviation_m"]), name
-        worst[name] = m["max_deviation_m"] / ext
-        assert not m["vortex_captured"], name
-    assert len(worst) == 30
-    assert max(worst.values()) <= 0.12, {k: round(v, 3) for k, v in worst.items() if v > 0.12}
-    assert np.median(list(worst.values())) <= 0.03
+        summary, _ = reproduce_shape(lasa(name), fluid_method)
+        rows[name] = _row(summary)
+        vortex += sum(int(r["vortex_captured"]) for r in summary["demonstrations"])
+    assert len(rows) == 30 and vortex == 0
+    mean = np.mean(list(rows.values()), axis=0)
+    for key, g, want, tol in zip(("rmse", "dtw", "swept", "max_dev", "end"), mean, (1.67, 317, 28.1, 0.76, 0.53), TOL):
+        assert abs(g - want) <= tol, (key, round(float(g), 4), want)
+    worst = max(rows, key=lambda k: rows[k][3])
+    assert worst == "BendedLine" and abs(rows[worst][3] - 1.46) <= 0.0051

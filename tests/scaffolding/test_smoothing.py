@@ -105,3 +105,21 @@ def test_smooth_demonstration_uses_each_arms_own_events():
     out = smooth_demonstration(demo, [Event("movement_cluster", T_EDGE, "left", 1.0)])
     assert edge_error(t, out["left"].position, clean) < 1e-3
     assert edge_error(t, out["right"].position, clean) > 1e-3  # no breakpoint on right
+
+
+# The published figures (README "Scaffolded learning", docs/scaffolding.md table), each to half a
+# unit of its last printed digit: edge error [mm] and 10 Hz tremor drop [%].
+PUBLISHED = {"event-aware": (0.46, 96.9), "no breakpoints": (3.44, 89.8), "butterworth": (3.79, 90.2)}
+
+
+def test_published_smoothing_figures():
+    t, clean, noisy = pickup_edge()
+    arm = ArmRecording(time=t, position=noisy, name="left")
+    events = [e.time for e in detect_arm_events(arm) if e.type == "movement_cluster"]
+    b, a = butter(2, 3.0 / (RATE / 2))
+    out = {"event-aware": smooth_arm(arm, events).position, "no breakpoints": smooth_arm(arm, []).position,
+           "butterworth": filtfilt(b, a, noisy, axis=0)}
+    a0 = tremor_amplitude(t, noisy - clean)
+    for key, (edge_mm, drop_pct) in PUBLISHED.items():
+        assert edge_error(t, out[key], clean) * 1e3 == pytest.approx(edge_mm, abs=0.0051), key
+        assert 100 * (1 - tremor_amplitude(t, out[key] - clean) / a0) == pytest.approx(drop_pct, abs=0.051), key
