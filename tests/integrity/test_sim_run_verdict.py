@@ -82,3 +82,11 @@ def test_no_organ_frame_uses_the_default_and_says_so(tmp_path, capsys):
     cap = capsys.readouterr()
     assert json.loads(cap.out)["organ_position"] == pytest.approx([0.0, 0.0, 0.04])
     assert "scene default (no organ frame in the trajectory)" in cap.err
+
+
+def test_organ_from_the_demonstration_frames():
+    """Trajectories written by instantiate carry the organ as a named 4x4 frame (platform contracts)."""
+    T = np.eye(4)
+    T[:3, 3] = [0.03, 0.01, 0.08]
+    demo = _above_organ().with_frames(organ=T)
+    assert organ_position_from_frames(demo) == (pytest.approx((0.03, 0.01, 0.04)), "the trajectory's frames")
