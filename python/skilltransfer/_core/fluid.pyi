@@ -320,9 +320,9 @@ class MacSolver:
         ...
     def rms_divergence(self) -> float:
         ...
-    def run(self, t_end: typing.SupportsFloat | typing.SupportsIndex, steady_tol: typing.SupportsFloat | typing.SupportsIndex = 0.0, max_steps: typing.SupportsInt | typing.SupportsIndex = 100000000) -> dict:
+    def run(self, t_end: typing.SupportsFloat | typing.SupportsIndex, steady_tol: typing.SupportsFloat | typing.SupportsIndex = 0.0, max_steps: typing.SupportsInt | typing.SupportsIndex = 100000000, min_time: typing.SupportsFloat | typing.SupportsIndex = 0.0, min_converged_steps: typing.SupportsInt | typing.SupportsIndex = 1) -> dict:
         """
-        Step until t_end [s] or until max|du/dt|, max|dv/dt| < steady_tol [m/s^2].
+        Step until t_end [s] or a steady state: max|du/dt|, max|dv/dt| < steady_tol [m/s^2] at time >= min_time [s] after min_converged_steps consecutive converged SOR solves.
         """
     def set_obstacles(self, solid: typing.Annotated[numpy.typing.NDArray[numpy.bool], "[m, n]", "flags.f_contiguous"]) -> None:
         """
