@@ -95,6 +95,18 @@ def test_corrupt_npz_deflate_stream_is_a_data_format_error(tmp_path, capsys):
     _one_error_line(capsys.readouterr().err, "d.npz")
 
 
+def test_npz_with_the_encryption_flag_set(tmp_path):
+    """One flipped flag bit makes zipfile raise RuntimeError ("encrypted, password required")."""
+    p = save_demonstration(_demo(), tmp_path / "d.npz")
+    data = bytearray(p.read_bytes())
+    data[6] |= 1  # general-purpose flag of the first local header: "encrypted"
+    i = data.rfind(b"PK\x01\x02")
+    data[i + 8] |= 1  # and of its central-directory entry
+    p.write_bytes(bytes(data))
+    with pytest.raises(DataFormatError, match=r"d\.npz: not a readable NPZ archive \(RuntimeError: .*encrypted"):
+        load_demonstration(p)
+
+
 def test_template_with_frames_as_an_array(tmp_path, capsys):
     text = TEMPLATE.read_text()
     start = text.index("[frames.organ]")

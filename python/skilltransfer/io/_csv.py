@@ -209,6 +209,9 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
             spec = specs.get(key) if isinstance(specs, dict) else None
             streams[key] = None
             if isinstance(spec, dict) and isinstance(spec.get("names"), list):
+                if not all(isinstance(v, str) for v in spec["names"]) or not isinstance(spec.get("units", []), list) \
+                        or not all(isinstance(v, str) for v in spec.get("units", [])):
+                    raise DataFormatError(f"{p}, line 1: arm {name!r} {key}: names and units must be lists of strings")
                 vals = column(rs, [f"{key}:{n}" for n in spec["names"]], name)
                 if vals is None:
                     raise DataFormatError(f"{p}: arm {name!r} {key}: columns {key}:<name> missing or empty")

@@ -135,8 +135,9 @@ def read_npz_arrays(p: pathlib.Path) -> dict[str, np.ndarray]:
             with z:
                 files = {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error,
-            NotImplementedError) as exc:
-        # zlib.error: a corrupt deflate stream; NotImplementedError: an unsupported compression.
+            NotImplementedError, RuntimeError) as exc:
+        # zlib.error: a corrupt deflate stream; NotImplementedError: an unsupported compression;
+        # RuntimeError: zipfile's "encrypted, password required" (one flipped flag bit).
         raise DataFormatError(f"{p}: not a readable NPZ archive ({type(exc).__name__}: {exc})") from None
     for k, v in files.items():
         if not isinstance(v, np.ndarray):
@@ -157,4 +158,7 @@ def _joint_stream(files: dict, arm: str, key: str, specs: object, p: pathlib.Pat
     spec = specs.get(key) if isinstance(specs, dict) else None
     if not isinstance(spec, dict) or "names" not in spec or "units" not in spec:
         raise DataFormatError(f"{p}: arm {arm!r} {key}: names and units missing from __meta__")
+    for field in ("names", "units"):
+        if not isinstance(spec[field], list) or not all(isinstance(v, str) for v in spec[field]):
+            raise DataFormatError(f"{p}: arm {arm!r} {key}: __meta__ {field} must be a list of strings")
     return JointStream(values, tuple(spec["names"]), tuple(spec["units"]), files.get(f"{arm}/{key}.time"))
