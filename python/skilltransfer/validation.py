@@ -51,13 +51,15 @@ def check_array(
     InvalidInputError
         If the value is not numeric, has the wrong shape or holds non-finite entries.
     """
-    if np.iscomplexobj(value) and not np.issubdtype(np.dtype(dtype), np.complexfloating):
-        # numpy would drop the imaginary part with only a warning.
-        raise InvalidInputError(f"{name}: expected real numbers, got complex values")
     try:
-        arr = np.ascontiguousarray(value, dtype=dtype)
+        raw = np.asarray(value)
+        # numpy would drop the imaginary part of complex values with only a warning.
+        lossy = raw.dtype.kind == "c" and not np.issubdtype(np.dtype(dtype), np.complexfloating)
+        arr = None if lossy else np.ascontiguousarray(raw, dtype=dtype)
     except (TypeError, ValueError) as exc:
         raise InvalidInputError(f"{name}: expected numeric values, got {type(value).__name__} ({exc})") from None
+    if arr is None:
+        raise InvalidInputError(f"{name}: expected real numbers, got complex values")
     if shape is not None:
         ndim = len(shape)
     if ndim is not None and arr.ndim != ndim:

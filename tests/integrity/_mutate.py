@@ -186,7 +186,9 @@ def odd_arrays(draw, like: np.ndarray) -> np.ndarray:
     if kind == 1:  # other dtype
         dt = np.dtype(draw(st.sampled_from(_DTYPES)))
         try:
-            return np.asarray(like).astype(dt)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")  # NaN cast to int, complex to real: the point
+                return np.asarray(like).astype(dt)
         except (TypeError, ValueError):
             return np.zeros(like.shape, dtype=dt)
     if kind == 2 and like.size:  # a non-finite or huge value

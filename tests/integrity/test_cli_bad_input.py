@@ -236,3 +236,14 @@ def test_template_frame_in_degrees_is_refused(tmp_path):
     bad.write_text(TEMPLATE.read_text().replace("pose = [0.0, 0.0, 0.08]", "pose = [0.0, 0.0, 0.08, 0, 0, 90]"))
     with pytest.raises(TemplateError, match=r"t\.toml: \[frames\.organ\]\.pose: rotation vector .*degrees typed"):
         load_template(bad)
+
+
+@pytest.mark.parametrize("value", [[None, [1.0, 0.0]], [[1.0, 2.0], [3.0]], [1 + 2j, 3.0], "abc"])
+def test_check_array_refuses_ragged_complex_and_text(value):
+    """Found by the fuzz: a ragged frame list escaped as ValueError, complex values lost their
+    imaginary part with only a ComplexWarning."""
+    from skilltransfer.errors import InvalidInputError
+    from skilltransfer.validation import check_array
+
+    with pytest.raises(InvalidInputError, match="^frames\\['organ'\\]: expected"):
+        check_array(value, "frames['organ']")
