@@ -9,4 +9,5 @@ void bind_fluid(pybind11::module_& m);
 void bind_trocar(pybind11::module_& m);
 void bind_geometry(pybind11::module_& m);
 void bind_metrics(pybind11::module_& m);
+void bind_hexa(pybind11::module_& kin);
 }  // namespace skilltransfer::bindings

@@ -22,7 +22,8 @@ from ..errors import SkillTransferError
 
 __all__ = ["main", "build_parser"]
 
-_COMMAND_MODULES = ("_plugins", "_info", "_demo", "_fluid", "_reproduce", "_learn", "_instantiate", "_sim")
+_COMMAND_MODULES = ("_plugins", "_info", "_demo", "_fluid", "_reproduce", "_learn", "_instantiate", "_sim",
+                    "_evaluate", "_hexa")
 
 
 def build_parser() -> argparse.ArgumentParser:
