@@ -107,6 +107,21 @@ def test_npz_with_the_encryption_flag_set(tmp_path):
         load_demonstration(p)
 
 
+@pytest.mark.parametrize("bad", [b"\x00", b"("])
+def test_npz_with_a_damaged_npy_header(tmp_path, bad):
+    """Found by the 100k fuzz: numpy parses the .npy header with ast/tokenize, so one damaged byte
+    raised SyntaxError ("cannot contain null bytes") or tokenize.TokenError."""
+    buf = io.BytesIO()
+    np.savez(buf, __meta__=np.frombuffer(b"{}", dtype=np.uint8), x=np.arange(3.0))  # stored, not deflated
+    data = bytearray(buf.getvalue())
+    i = data.index(b"'descr'")
+    data[i:i + 1] = bad
+    p = tmp_path / "d.npz"
+    p.write_bytes(bytes(data))
+    with pytest.raises(DataFormatError, match=r"d\.npz: not a readable NPZ archive"):
+        load_demonstration(p)
+
+
 def test_template_with_frames_as_an_array(tmp_path, capsys):
     text = TEMPLATE.read_text()
     start = text.index("[frames.organ]")

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import os
 import pathlib
+import tokenize
 import zipfile
 import zlib
 
@@ -135,9 +136,10 @@ def read_npz_arrays(p: pathlib.Path) -> dict[str, np.ndarray]:
             with z:
                 files = {k: z[k] for k in z.files}
     except (OSError, ValueError, EOFError, zipfile.BadZipFile, zipfile.LargeZipFile, zlib.error,
-            NotImplementedError, RuntimeError) as exc:
+            NotImplementedError, RuntimeError, SyntaxError, tokenize.TokenError) as exc:
         # zlib.error: a corrupt deflate stream; NotImplementedError: an unsupported compression;
-        # RuntimeError: zipfile's "encrypted, password required" (one flipped flag bit).
+        # RuntimeError: zipfile's "encrypted, password required" (one flipped flag bit);
+        # SyntaxError/TokenError: numpy parses a damaged .npy header with ast/tokenize.
         raise DataFormatError(f"{p}: not a readable NPZ archive ({type(exc).__name__}: {exc})") from None
     for k, v in files.items():
         if not isinstance(v, np.ndarray):
