@@ -70,8 +70,11 @@ class LabelTrack:
     def __init__(self, start: Sequence[float] | np.ndarray, end: Sequence[float] | np.ndarray,
                  labels: Sequence[str], name: str = "track") -> None:
         f = f"labels[{name!r}]"
-        s = np.array(start, dtype=float, copy=True).reshape(-1)
-        e = np.array(end, dtype=float, copy=True).reshape(-1)
+        try:
+            s = np.array(start, dtype=float, copy=True).reshape(-1)
+            e = np.array(end, dtype=float, copy=True).reshape(-1)
+        except (TypeError, ValueError):
+            raise InvalidInputError(f"{f}: start and end must be sequences of numbers [s]") from None
         if isinstance(labels, str):
             raise InvalidInputError(f"{f}.labels: expected a sequence of strings, got one string")
         lab = tuple(labels)

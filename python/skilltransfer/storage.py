@@ -227,6 +227,9 @@ def load_model(path: str | os.PathLike[str], format_name: str, max_version: int)
         raise DataFormatError(f"{npath}: unreadable arrays ({type(exc).__name__}: {exc})") from None
     except Exception as exc:  # zlib.error and friends from a corrupt member
         raise DataFormatError(f"{npath}: unreadable arrays ({type(exc).__name__}: {exc})") from None
+    odd = sorted(k for k, v in arrays.items() if not isinstance(v, np.ndarray))
+    if odd:  # a zip member without the .npy suffix comes back as raw bytes
+        raise DataFormatError(f"{npath}: members {odd} are not .npy arrays")
     if "document" not in head:
         raise DataFormatError(f"{jpath}: field 'document' missing")
     return decode_document(head["document"], arrays, source=str(jpath)), ver

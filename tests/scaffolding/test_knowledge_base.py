@@ -44,7 +44,7 @@ def _equal(a, b):
 
 def test_round_trip(kb, tmp_path):
     jpath, npath = kb.save(tmp_path / "knot")
-    assert jpath.name == "knot.json" and npath.name == "knot.npz"
+    assert jpath.name == "knot.json" and npath.name.startswith("knot.") and npath.suffix == ".npz"  # content-addressed
     back = KnowledgeBase.load(tmp_path / "knot.json")
     _equal(kb.features, back.features)
     _equal(kb.demo_features, back.demo_features)
@@ -55,7 +55,7 @@ def test_round_trip(kb, tmp_path):
     assert back.n_accepted == 3
     doc = json.loads(jpath.read_text())
     assert doc["format_version"] == FORMAT_VERSION
-    assert "general" in doc and "features" in doc  # general and task-specific parts
+    assert "general" in doc["document"] and "features" in doc["document"]  # general and task-specific parts
 
 
 def test_general_part_names_the_generators(kb):
@@ -101,13 +101,13 @@ def test_newer_version(kb, tmp_path):
 
 
 @pytest.mark.parametrize("mutate, match", [
-    (lambda d: d.pop("format"), "not a skilltransfer knowledge base"),
-    (lambda d: d.pop("features"), "missing"),
+    (lambda d: d.pop("format"), "not a skilltransfer.knowledge_base file"),
+    (lambda d: d["document"].pop("features"), "missing"),
     (lambda d: d.__setitem__("format_version", "1"), "format_version"),
-    (lambda d: d.__setitem__("template_source", "[task]\nname = 1\n"), "stored template is invalid"),
-    (lambda d: d["features"].__setitem__("ghost", {}), "lacks"),
-    (lambda d: d["features"].__setitem__("pull_needle", "oops"), "feature tables"),
-    (lambda d: d.__setitem__("features", [1, 2]), "feature tables"),
+    (lambda d: d["document"].__setitem__("template_source", "[task]\nname = 1\n"), "stored template is invalid"),
+    (lambda d: d["document"]["features"].__setitem__("ghost", {}), "lacks"),
+    (lambda d: d["document"]["features"].__setitem__("pull_needle", "oops"), "feature tables"),
+    (lambda d: d["document"].__setitem__("features", [1, 2]), "'features' must be a JSON object"),
 ])
 def test_inconsistent_documents(kb, tmp_path, mutate, match):
     jpath, _ = kb.save(tmp_path / "kb")
@@ -119,7 +119,7 @@ def test_inconsistent_documents(kb, tmp_path, mutate, match):
 
 
 def test_missing_files(kb, tmp_path):
-    with pytest.raises(KnowledgeBaseError, match="no such knowledge base"):
+    with pytest.raises(KnowledgeBaseError, match="nothing.json: no such file"):
         KnowledgeBase.load(tmp_path / "nothing")
     jpath, npath = kb.save(tmp_path / "kb")
     npath.unlink()
@@ -130,16 +130,17 @@ def test_missing_files(kb, tmp_path):
 def test_failed_save_leaves_the_old_file(kb, tmp_path, monkeypatch):
     jpath, npath = kb.save(tmp_path / "kb")
     before = jpath.read_bytes(), npath.read_bytes()
-    import skilltransfer.scaffolding._knowledge as K
+    import skilltransfer.storage as S
+    from skilltransfer.errors import DataFormatError
 
     def boom(*a, **k):
         raise OSError("disk full")
 
-    monkeypatch.setattr(K, "atomic_write_text", boom)
-    with pytest.raises(OSError):
+    monkeypatch.setattr(S, "atomic_write_text", boom)
+    with pytest.raises(DataFormatError, match="cannot write"):
         kb.save(tmp_path / "kb")
-    # The NPZ was replaced atomically but the old JSON stands; the pair is detected as torn
-    # only if the arrays changed — here they are identical, so the old base still loads.
+    # The arrays go to a content-addressed file of their own; the old JSON and its arrays stand.
+    # (tests/integrity/test_knowledge_base_storage.py changes the arrays between the saves.)
     assert jpath.read_bytes() == before[0]
     KnowledgeBase.load(jpath)
     assert not list(tmp_path.glob(".*.tmp"))

@@ -2,9 +2,9 @@
 
 Columns: ``arm, time, x, y[, z]`` then, where present on the pose clock,
 ``r00..r22`` (rotation, row-major), ``fx fy fz``, ``tx ty tz``, ``gripper_angle``,
-``gripper_closed``, ``joints:<name>``, ``actuation:<name>``. Streams on clocks of their own are
-resampled onto the pose clock on write (CSV has one clock per row); use NPZ to keep multi-rate
-streams as recorded. A first comment line ``# {json}`` holds ``{"format":
+``gripper_closed`` (``0`` or ``1``; anything else is an error, never coerced to a bool),
+``joints:<name>``, ``actuation:<name>``. Streams on clocks of their own are resampled onto the
+pose clock on write (CSV has one clock per row); use NPZ to keep multi-rate streams as recorded. A first comment line ``# {json}`` holds ``{"format":
 "skilltransfer.demonstration.csv", "version": 2, "metadata": {...}, "joints": {arm: {stream:
 {"names", "units"}}}, "labels": {...}, "frames": {...}}``; a comment that is a bare object (files
 of version 1) is read as the metadata.
@@ -116,7 +116,7 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
     if lines[0].startswith("#"):
         try:
             metadata = json.loads(lines[0][1:].strip() or "{}")
-        except json.JSONDecodeError as exc:
+        except (json.JSONDecodeError, RecursionError) as exc:
             raise DataFormatError(f"{p}, line 1: metadata comment is not JSON ({exc})") from None
         if not isinstance(metadata, dict):
             raise DataFormatError(f"{p}, line 1: metadata comment must be a JSON object, got {type(metadata).__name__}")
@@ -132,22 +132,29 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
                     raise DataFormatError(f"{p}, line 1: field {key!r} must be a JSON object")
         start = 1
     reader = csv.reader(lines[start:])
-    try:
-        header = next(reader)
-    except StopIteration:
-        raise DataFormatError(f"{p}: no header line") from None
-    need = ["arm", "time", "x", "y"]
-    if header[:4] != need:
-        raise DataFormatError(f"{p}, line {start + 1}: header must start with {','.join(need)}, got {header[:4]}")
-    idx = {c: i for i, c in enumerate(header)}
     rows: dict[str, list[list[str]]] = {}
-    for lineno, row in enumerate(reader, start=start + 2):
-        if not row:
-            continue
-        if len(row) != len(header):
-            raise DataFormatError(f"{p}, line {lineno}: {len(row)} fields, header has {len(header)}")
-        rows.setdefault(row[0], []).append(row)
-        row.append(str(lineno))
+    try:
+        try:
+            header = next(reader)
+        except StopIteration:
+            raise DataFormatError(f"{p}: no header line") from None
+        need = ["arm", "time", "x", "y"]
+        if header[:4] != need:
+            raise DataFormatError(f"{p}, line {start + 1}: header must start with {','.join(need)}, "
+                                  f"got {header[:4]}")
+        dup = sorted({c for c in header if header.count(c) > 1})
+        if dup:
+            raise DataFormatError(f"{p}, line {start + 1}: duplicate column(s) {dup}")
+        idx = {c: i for i, c in enumerate(header)}
+        for lineno, row in enumerate(reader, start=start + 2):
+            if not row:
+                continue
+            if len(row) != len(header):
+                raise DataFormatError(f"{p}, line {lineno}: {len(row)} fields, header has {len(header)}")
+            rows.setdefault(row[0], []).append(row)
+            row.append(str(lineno))
+    except csv.Error as exc:
+        raise DataFormatError(f"{p}, line {reader.line_num + start}: malformed CSV ({exc})") from None
     if not rows:
         raise DataFormatError(f"{p}: no data rows")
 
@@ -168,6 +175,24 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
                     ) from None
         return out
 
+    def required(rs: list[list[str]], names: list[str], arm: str) -> np.ndarray:
+        out = column(rs, names, arm)
+        if out is None:
+            raise DataFormatError(f"{p}, line {rs[0][-1]}: arm {arm!r} column(s) {names} are empty; "
+                                  "time and position are required")
+        return out
+
+    def gripper_closed(rs: list[list[str]], arm: str) -> np.ndarray | None:
+        gc = column(rs, ["gripper_closed"], arm)
+        if gc is None:
+            return None
+        bad = np.flatnonzero((gc[:, 0] != 0.0) & (gc[:, 0] != 1.0))
+        if bad.size:
+            i = int(bad[0])
+            raise DataFormatError(f"{p}, line {rs[i][-1]}: arm {arm!r} column 'gripper_closed': must be 0 "
+                                  f"or 1, got {rs[i][idx['gripper_closed']]!r}")
+        return gc[:, 0] == 1.0
+
     arms = {}
     for name, rs in rows.items():
         pos_cols = ["x", "y", "z"] if "z" in idx and any(r[idx["z"]] != "" for r in rs) else ["x", "y"]
@@ -175,13 +200,18 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
         f = column(rs, ["fx", "fy", "fz"], name)
         tq = column(rs, ["tx", "ty", "tz"], name)
         ga = column(rs, ["gripper_angle"], name)
-        gc = column(rs, ["gripper_closed"], name)
+        gc = gripper_closed(rs, name)
+        t = required(rs, ["time"], name)[:, 0]
+        pos = required(rs, pos_cols, name)
         streams: dict[str, JointStream | None] = {}
         specs = header_info.get("joints", {}).get(name, {})
         for key in _JOINT_KEYS:
             spec = specs.get(key) if isinstance(specs, dict) else None
             streams[key] = None
             if isinstance(spec, dict) and isinstance(spec.get("names"), list):
+                if not all(isinstance(v, str) for v in spec["names"]) or not isinstance(spec.get("units", []), list) \
+                        or not all(isinstance(v, str) for v in spec.get("units", [])):
+                    raise DataFormatError(f"{p}, line 1: arm {name!r} {key}: names and units must be lists of strings")
                 vals = column(rs, [f"{key}:{n}" for n in spec["names"]], name)
                 if vals is None:
                     raise DataFormatError(f"{p}: arm {name!r} {key}: columns {key}:<name> missing or empty")
@@ -191,10 +221,9 @@ def load_demonstration_csv(path: str | os.PathLike[str]) -> Demonstration:
                     raise DataFormatError(f"{p}: arm {name!r} {key}: {exc}") from None
         try:
             arms[name] = ArmRecording(
-                name=name, time=column(rs, ["time"], name)[:, 0], position=column(rs, pos_cols, name),
+                name=name, time=t, position=pos,
                 orientation=None if R is None else R.reshape(-1, 3, 3), force=f, torque=tq,
-                gripper_angle=None if ga is None else ga[:, 0],
-                gripper_closed=None if gc is None else gc[:, 0].astype(bool), **streams,
+                gripper_angle=None if ga is None else ga[:, 0], gripper_closed=gc, **streams,
             )
         except InvalidInputError as exc:
             raise DataFormatError(f"{p}: {exc}") from None

@@ -217,7 +217,10 @@ def load_jigsaws_trial(path: str | os.PathLike[str], *, include_master: bool = F
     if task_dir is not None:
         tr = task_dir / "transcriptions" / p.name
         if tr.is_file():
-            labels = {"gestures": gesture_track(load_jigsaws_transcription(tr), demo.metadata["rate_hz"])}
+            try:
+                labels = {"gestures": gesture_track(load_jigsaws_transcription(tr), demo.metadata["rate_hz"])}
+            except InvalidInputError as exc:  # gestures out of order or overlapping
+                raise DataFormatError(f"{tr}: {exc}") from None
         for meta_file in sorted(task_dir.glob("meta_file_*.txt")):
             meta = load_jigsaws_meta(meta_file).get(p.stem)
             if meta is not None:

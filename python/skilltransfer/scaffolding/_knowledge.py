@@ -8,35 +8,32 @@ template and the features extracted from the accepted demonstrations: per taskle
 (mean) features with their spread (``<key>_std``), the per-demonstration features and the
 timing of primitives and chunk sections.
 
-Storage: ``NAME.json`` (versioned, human-readable) plus ``NAME.npz`` (the arrays), both written
-atomically; the JSON records the NPZ's SHA-256 so a torn pair is detected. A corrupt, truncated
-or newer-version file raises :class:`KnowledgeBaseError` (a :class:`DataFormatError`) naming the
-file and the problem; nothing is ever half-read.
+Storage: :mod:`skilltransfer.storage` (the format every stored model shares): ``NAME.json``
+(versioned, human-readable) plus a content-addressed array file ``NAME.<sha256[:16]>.npz``. The
+arrays are written first under their new name, then the JSON is replaced atomically, so a failed
+save never makes the previous knowledge base unloadable; array references are numbered by the
+encoder, so a feature key ``"a/b"`` cannot collide with anything; ``None`` features are JSON
+``null``. A corrupt, truncated or newer-version file raises :class:`KnowledgeBaseError` (a
+:class:`DataFormatError`) naming the file and the problem; nothing is ever half-read.
 """
 
 from __future__ import annotations
 
-import hashlib
-import io
 import json
 import os
 import pathlib
-import zipfile
-from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import numpy as np
-
-from .._atomic import atomic_write_bytes, atomic_write_text, npz_bytes
-from ..errors import DataFormatError
+from ..errors import DataFormatError, InvalidInputError
+from ..storage import load_model, save_model
 from ._template import TaskTemplate, parse_template
 
 __all__ = ["FORMAT_NAME", "FORMAT_VERSION", "KnowledgeBase", "KnowledgeBaseError", "kb_paths"]
 
 FORMAT_NAME = "skilltransfer.knowledge_base"
-FORMAT_VERSION = 1
-_ARRAY = "__array__"
+#: 2: the shared :mod:`skilltransfer.storage` layout (format 1 kept its fields at the top level).
+FORMAT_VERSION = 2
 
 
 class KnowledgeBaseError(DataFormatError):
@@ -44,7 +41,9 @@ class KnowledgeBaseError(DataFormatError):
 
 
 def kb_paths(path: str | os.PathLike[str]) -> tuple[pathlib.Path, pathlib.Path]:
-    """The JSON and NPZ file of a knowledge base given as ``NAME``, ``NAME.json`` or ``NAME.npz``."""
+    """The JSON file and the format-1 ``NAME.npz`` of a knowledge base given as ``NAME``,
+    ``NAME.json`` or ``NAME.npz``; :meth:`KnowledgeBase.save` writes its arrays to a
+    content-addressed ``NAME.<hash>.npz`` that the JSON's ``npz`` field names."""
     p = pathlib.Path(path)
     if p.suffix in (".json", ".npz"):
         p = p.with_suffix("")
@@ -89,43 +88,28 @@ class KnowledgeBase:
 
     # -- storage --------------------------------------------------------------------------------
     def save(self, path: str | os.PathLike[str]) -> tuple[pathlib.Path, pathlib.Path]:
-        """Write ``NAME.json`` and ``NAME.npz`` atomically; returns both paths."""
-        jpath, npath = kb_paths(path)
-        arrays: dict[str, np.ndarray] = {}
+        """Write ``NAME.json`` and the content-addressed ``NAME.<hash>.npz`` through
+        :func:`skilltransfer.storage.save_model`; returns both paths.
 
-        def enc(value: Any, key: str) -> Any:
-            if isinstance(value, np.ndarray):
-                arrays[key] = np.ascontiguousarray(value)
-                return {_ARRAY: key}
-            if isinstance(value, (np.floating, np.integer, np.bool_)):
-                return value.item()
-            if isinstance(value, Mapping):
-                return {str(k): enc(v, f"{key}/{k}") for k, v in value.items()}
-            if isinstance(value, (list, tuple)):
-                return [enc(v, f"{key}/{i}") for i, v in enumerate(value)]
-            if isinstance(value, float) and not np.isfinite(value):
-                arrays[key] = np.asarray(value)
-                return {_ARRAY: key}
-            return value
-
-        body = {
-            "template_source": self.template.source,
-            "features": enc(self.features, "features"),
-            "demo_features": enc(self.demo_features, "demo_features"),
-            "timing": enc(self.timing, "timing"),
-            "demonstrations": enc(self.demonstrations, "demonstrations"),
-            "general": self.general,
-            "info": enc(self.info, "info"),
+        Raises
+        ------
+        InvalidInputError
+            A feature value that cannot be stored (an object array, a set, a non-string key),
+            named by its path in the knowledge base.
+        """
+        document = {
+            "template_source": self.template.source, "features": self.features,
+            "demo_features": self.demo_features, "timing": self.timing,
+            "demonstrations": self.demonstrations, "general": self.general, "info": self.info,
         }
-        blob = npz_bytes(**arrays)
-        doc = {"format": FORMAT_NAME, "format_version": FORMAT_VERSION, "npz": npath.name,
-               "npz_sha256": hashlib.sha256(blob).hexdigest(), **body}
-        text = json.dumps(doc, indent=1, allow_nan=False)
-        # Arrays first: a crash between the two writes leaves a JSON whose checksum no longer
-        # matches, which load() reports, rather than a JSON pointing at missing arrays.
-        atomic_write_bytes(npath, blob)
-        atomic_write_text(jpath, text + "\n")
-        return jpath, npath
+        try:
+            jpath = save_model(path, FORMAT_NAME, FORMAT_VERSION, document)
+        except DataFormatError:
+            raise  # the file system refused; the message names the file
+        except InvalidInputError as exc:
+            raise InvalidInputError(f"knowledge base {str(exc).replace('document.', '', 1)}") from None
+        head = json.loads(jpath.read_text(encoding="utf-8"))
+        return jpath, jpath.with_name(head["npz"])
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> KnowledgeBase:
@@ -134,73 +118,42 @@ class KnowledgeBase:
         Raises
         ------
         KnowledgeBaseError
-            Missing file, not JSON (corrupt or truncated), wrong format, a newer format version,
-            NPZ checksum mismatch or unreadable/missing arrays.
+            Missing file, not JSON (corrupt or truncated), wrong format, a format version other
+            than this one's, NPZ checksum mismatch, unreadable/missing arrays or fields of the
+            wrong type.
         """
-        jpath, npath = kb_paths(path)
+        jpath, _ = kb_paths(path)
         try:
-            raw = jpath.read_bytes()
-        except FileNotFoundError:
-            raise KnowledgeBaseError(f"{jpath}: no such knowledge base file") from None
-        except OSError as exc:
-            raise KnowledgeBaseError(f"{jpath}: cannot read ({exc.strerror or exc})") from None
-        try:
-            doc = json.loads(raw.decode("utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-            raise KnowledgeBaseError(f"{jpath}: corrupt or truncated knowledge base (not valid JSON: {exc})") from None
-        if not isinstance(doc, dict) or doc.get("format") != FORMAT_NAME:
-            raise KnowledgeBaseError(f"{jpath}: not a skilltransfer knowledge base (format marker missing)")
-        ver = doc.get("format_version")
-        if not isinstance(ver, int):
-            raise KnowledgeBaseError(f"{jpath}: format_version missing or not an integer")
-        if ver > FORMAT_VERSION:
-            raise KnowledgeBaseError(
-                f"{jpath}: written in knowledge-base format {ver}, newer than this skilltransfer "
-                f"reads (format {FORMAT_VERSION}); upgrade skilltransfer")
-        missing = [k for k in ("template_source", "features", "npz_sha256") if k not in doc]
+            doc, version = load_model(jpath, FORMAT_NAME, FORMAT_VERSION)
+        except DataFormatError as exc:
+            if "field 'document' missing" in str(exc):  # format 1 kept its fields at the top level
+                raise KnowledgeBaseError(f"{jpath}: written in knowledge-base format 1 by an older "
+                                         "skilltransfer; run 'skilltransfer learn' again") from None
+            raise KnowledgeBaseError(str(exc)) from None
+        if not isinstance(doc, dict):
+            raise KnowledgeBaseError(f"{jpath}: document must be a JSON object")
+        missing = [k for k in ("template_source", "features") if k not in doc]
         if missing:
             raise KnowledgeBaseError(f"{jpath}: incomplete knowledge base, missing {missing}")
-        npz_file = jpath.with_name(str(doc.get("npz", npath.name)))
-        try:
-            blob = npz_file.read_bytes()
-        except FileNotFoundError:
-            raise KnowledgeBaseError(f"{npz_file}: array file of knowledge base {jpath.name} is missing") from None
-        if hashlib.sha256(blob).hexdigest() != doc["npz_sha256"]:
-            raise KnowledgeBaseError(
-                f"{npz_file}: does not match {jpath.name} (checksum differs: truncated, corrupt or "
-                "from another save)")
-        try:
-            with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-                arrays = {k: z[k] for k in z.files}
-        except (zipfile.BadZipFile, ValueError, OSError, EOFError) as exc:
-            raise KnowledgeBaseError(f"{npz_file}: unreadable arrays ({exc})") from None
-
-        def dec(value: Any) -> Any:
-            if isinstance(value, dict):
-                if set(value) == {_ARRAY}:
-                    key = value[_ARRAY]
-                    if key not in arrays:
-                        raise KnowledgeBaseError(f"{npz_file}: array {key!r} referenced by {jpath.name} is missing")
-                    a = arrays[key]
-                    return a.item() if a.ndim == 0 else a
-                return {k: dec(v) for k, v in value.items()}
-            if isinstance(value, list):
-                return [dec(v) for v in value]
-            return value
-
+        kinds = {"template_source": str, "features": dict, "demo_features": dict, "timing": dict,
+                 "demonstrations": list, "general": dict, "info": dict}
+        for key, kind in kinds.items():
+            if key in doc and not isinstance(doc[key], kind):
+                what = {dict: "object", list: "array", str: "string"}[kind]
+                raise KnowledgeBaseError(f"{jpath}: field {key!r} must be a JSON {what}, got {type(doc[key]).__name__}")
         try:
             template = parse_template(doc["template_source"], source_name=f"{jpath.name}:template")
         except DataFormatError:
             raise
         except Exception as exc:  # noqa: BLE001 - a stored template must never crash loading
             raise KnowledgeBaseError(f"{jpath}: stored template is invalid ({exc})") from None
-        features = dec(doc["features"])
-        if not isinstance(features, dict) or not all(isinstance(v, dict) for v in features.values()):
+        features = doc["features"]
+        if not all(isinstance(v, dict) for v in features.values()):
             raise KnowledgeBaseError(f"{jpath}: features must map tasklet ids to feature tables")
         unknown = sorted(set(features) - {t.id for t in template.tasklets})
         if unknown:
             raise KnowledgeBaseError(f"{jpath}: features for tasklets {unknown} that the template lacks")
         return cls(template=template, features=features,
-                   demo_features=dec(doc.get("demo_features", {})), timing=dec(doc.get("timing", {})),
-                   demonstrations=dec(doc.get("demonstrations", [])), general=doc.get("general", {}),
-                   info=dec(doc.get("info", {})))
+                   demo_features=doc.get("demo_features", {}), timing=doc.get("timing", {}),
+                   demonstrations=doc.get("demonstrations", []), general=doc.get("general", {}),
+                   info=doc.get("info", {}))
