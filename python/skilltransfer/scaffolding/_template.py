@@ -482,9 +482,13 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
             if not isinstance(tid, str) or not tid:
                 raise TemplateError(W(f"{where}: missing id"))
             where = f"tasklet {tid!r} ({where})"
-            for key in ("type", "end_event", "start_event", "follows", "frame"):
+            for key in ("type", "follows", "frame"):
                 if key in item and not isinstance(item[key], str):
                     raise TemplateError(W(f"{where}: {key} must be a string, got a {_toml_type(item[key])}"))
+            for key in ("start_event", "end_event"):  # an event type, or a table that matches one
+                if key in item and not isinstance(item[key], (str, dict)):
+                    raise TemplateError(W(f"{where}: {key} must be an event type or a table "
+                                          f"{{type, arm, at, min_hold_s, ...}}, got a {_toml_type(item[key])}"))
             ttype = item.get("type")
             if ttype not in known_types:
                 raise TemplateError(W(f"{where}: unknown tasklet type {ttype!r}; "
