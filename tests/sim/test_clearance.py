@@ -84,7 +84,7 @@ def test_segment_distance_matches_dense_sampling(shape, size):
 
 def test_fast_path_agrees_with_python_fcl():
     zones = default_zones(extra=[ForbiddenZone("flap", "sphere", (0.0, 0.03, 0.11), (0.015, 0, 0))])
-    fast, ref = ClearanceMonitor(zones), ClearanceMonitor(zones, backend="fcl")
+    fast, ref = ClearanceMonitor(zones), ClearanceMonitor(zones, backend="fcl_pairwise")
     worst_zone = worst_pair = 0.0
     for tips, dirs in _random_ticks(40):
         a, b = fast(tips, dirs), ref(tips, dirs)
@@ -100,7 +100,7 @@ def test_penetration_is_negative_in_both_backends():
     zones = default_zones()
     tips = np.array([[0.0, 0.0, 0.07]])  # 1 cm inside the organ top
     dirs = np.array([[0.0, 0.0, -1.0]])
-    for backend in ("fast", "fcl"):
+    for backend in ("fast", "fcl", "fcl_pairwise"):
         c = ClearanceMonitor(zones, backend=backend)(tips, dirs)
         assert c.zone[0, 0] == pytest.approx(-0.01 - 0.0015, abs=5e-4)
 

@@ -20,6 +20,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    metavar=("X", "Y", "Z"), help="organ centre [m] (default 0 0 0.04)")
     r.add_argument("--no-safety", action="store_true", help="bypass the partial-autonomy filter")
     r.add_argument("--force-limit", type=float, default=4.0, help="force limit [N] (default 4)")
+    r.add_argument("--zones", type=pathlib.Path, default=None, metavar="FILE",
+                   help="zone file (TOML; primitives and OBJ/STL meshes) instead of the scene's built-in zones")
     r.set_defaults(func=run)
 
 
@@ -28,11 +30,16 @@ def run(args: argparse.Namespace) -> int:
     from ..sim import execute_trajectory
 
     demo = load_demonstration(args.traj)
+    zones = None
+    if getattr(args, "zones", None) is not None:
+        from ..sim import load_zone_file
+
+        zones = load_zone_file(args.zones, organ_position=tuple(args.organ_position)).zones
     print(f"sim: executing {args.traj} ({', '.join(demo.arm_names)}, {demo.duration:.2f} s) "
           f"in {args.scene} at {args.rate:g} Hz", file=sys.stderr)
     rep = execute_trajectory(demo, scene=args.scene, organ_position=tuple(args.organ_position),
                              rate_hz=args.rate, out_dir=args.out, safety=not args.no_safety,
-                             force_limit_n=args.force_limit, progress=True)
+                             force_limit_n=args.force_limit, progress=True, zones=zones)
     summary = {
         "out": str(args.out), "collisions": rep["collisions"]["total"],
         "interventions": rep["interventions"]["total"],

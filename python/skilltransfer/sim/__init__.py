@@ -7,7 +7,8 @@ trocars in a ribcage-like mock-up (see :mod:`skilltransfer.sim._layout`).
 
 The kinematics (``Trocar``, ``PsmArm``) and the clearance fast path (``ClearanceChecker``)
 are C++ (``skilltransfer._core.trocar``); the scene (pybullet), planning (OMPL) and FCL checks
-are imported lazily so that ``import skilltransfer.sim`` stays cheap.
+(mesh zones, :func:`load_zone_file`) are imported lazily so that ``import skilltransfer.sim``
+stays cheap.
 
 Examples
 --------
@@ -53,6 +54,11 @@ _LAZY = {
     "ForbiddenZone": "_zones",
     "default_zones": "_zones",
     "ClearanceMonitor": "_zones",
+    "TriangleMesh": "_mesh",
+    "load_mesh": "_mesh",
+    "ZoneFile": "_zonefile",
+    "load_zone_file": "_zonefile",
+    "builtin_zone_file": "_zonefile",
     "instrument_capsules": "_zones",
     "SafetyFilter": "_fixture",
     "Intervention": "_fixture",

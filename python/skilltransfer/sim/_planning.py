@@ -8,8 +8,9 @@ trocar) keeps every forbidden zone's margin and stays clear of the other instrum
 is shortcut and B-spline smoothed (OMPL's ``simplifyMax``), re-checked densely, and
 time-parameterised with a trapezoidal speed profile along its arc length.
 
-The validity checker uses the C++ clearance fast path, which the tests validate against
-python-fcl; pass ``backend="fcl"`` to check states with python-fcl itself.
+The validity checker uses the same :class:`~skilltransfer.sim.ClearanceMonitor` as execution:
+the C++ fast path for primitive zones, python-fcl (BVH meshes, one broad-phase call per state)
+as soon as a zone is a mesh; ``backend="fcl"`` forces python-fcl.
 """
 
 from __future__ import annotations
@@ -44,12 +45,12 @@ class TransitionPlanner:
         Tips of the other (static) instruments to avoid [m].
     instrument_clearance_m : float
         Minimum clearance to other instruments [m].
-    backend : {"fast", "fcl"}
+    backend : {"auto", "fast", "fcl", "fcl_pairwise"}
     """
 
     def __init__(self, arm: str, zones: Sequence[ForbiddenZone], *,
                  other_tips: Mapping[str, Sequence[float]] | None = None,
-                 instrument_clearance_m: float = 0.003, backend: str = "fast") -> None:
+                 instrument_clearance_m: float = 0.003, backend: str = "auto") -> None:
         if arm not in TROCAR_POINTS:
             raise InvalidInputError(f"arm: expected one of {sorted(TROCAR_POINTS)}, got {arm!r}")
         self.arm = arm
@@ -135,7 +136,7 @@ def plan_transition(start_xyz: Sequence[float], goal_xyz: Sequence[float], *, sc
                     zones: Sequence[ForbiddenZone] | None = None,
                     other_tips: Mapping[str, Sequence[float]] | None = None,
                     speed_m_s: float = 0.03, accel_m_s2: float = 0.15, rate_hz: float = 150.0,
-                    seed: int = 7, backend: str = "fast") -> tuple[np.ndarray, np.ndarray]:
+                    seed: int = 7, backend: str = "auto") -> tuple[np.ndarray, np.ndarray]:
     """Plan a collision-free, smoothed, time-parameterised tip path.
 
     Parameters
@@ -161,8 +162,9 @@ def plan_transition(start_xyz: Sequence[float], goal_xyz: Sequence[float], *, sc
     seed : int
         OMPL's global random seed. OMPL accepts it only before it has drawn its first random
         number, so it applies to the first plan of a process (later plans continue the stream).
-    backend : {"fast", "fcl"}
-        Validity checks with the C++ fast path or with python-fcl.
+    backend : {"auto", "fast", "fcl", "fcl_pairwise"}
+        Validity checks: "auto" picks the C++ fast path for primitive zones and python-fcl (BVH
+        meshes, broad phase) as soon as a zone is a mesh.
 
     Returns
     -------

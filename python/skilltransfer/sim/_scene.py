@@ -1,7 +1,9 @@
 """The pybullet workcell: ceiling-mounted RCM arms with straight instruments through trocars.
 
-Everything is generated at run time (URDF text and a small ellipsoid OBJ in a temporary
-folder; pybullet primitives for the rest), so no meshes are shipped. Each arm is a kinematic
+Everything is generated at run time (URDF text in a temporary folder; every forbidden zone a
+static body whose collision shape is the monitored geometry: pybullet primitives, ellipsoids
+tessellated, meshes as exact triangle meshes; instruments carry their shaft and jaw capsules as
+collision shapes). Each arm is a kinematic
 RCM mechanism whose base frame is its trocar frame (:func:`~skilltransfer.sim.trocar_rotation`):
 joints ``yaw`` (about -y_t), ``pitch`` (about -x_t), ``insertion`` (prismatic along the shaft),
 ``roll`` (about the shaft) and, on instruments, two gripper jaws. These are the joints of
@@ -16,7 +18,6 @@ the simulation is a kinematic workcell for planning, safety and replay, not a dy
 from __future__ import annotations
 
 import contextlib
-import math
 import os
 import pathlib
 import sys
@@ -29,9 +30,10 @@ from .._core.trocar import Trocar
 from .._validation import check_array, check_positive
 from ..errors import InvalidInputError
 from ._layout import (
-    ENDOSCOPE_TIP, INSTRUMENT, ORGAN_CENTER, ORGAN_SEMI_AXES, TROCAR_POINTS, WORKSPACE_BOX,
+    ENDOSCOPE_TIP, INSTRUMENT, ORGAN_CENTER, TROCAR_POINTS, WORKSPACE_BOX,
     InstrumentGeometry, scene_arms, trocar_rotation,
 )
+from ._mesh import ellipsoid_mesh
 from ._zones import ForbiddenZone, default_zones
 
 __all__ = ["SurgicalScene", "parked_tip"]
@@ -107,7 +109,12 @@ def _arm_urdf(name: str, g: InstrumentGeometry, jaws: bool, rgba: Sequence[float
              f'<link name="instrument">{_inertial()}<visual><origin xyz="0 0 {shaft_z:g}"/>'
              f'<geometry><cylinder radius="{radius:g}" length="{shaft_len:g}"/></geometry>{grey}</visual>'
              f'<visual><origin xyz="0 0 {-g.shaft_length + 0.03:g}"/><geometry>'
-             f'<cylinder radius="0.012" length="0.06"/></geometry>{mat}</visual></link>',
+             f'<cylinder radius="0.012" length="0.06"/></geometry>{mat}</visual>'
+             # Collision: the shaft and closed-jaw capsules the clearance monitor checks.
+             f'<collision><origin xyz="0 0 {-(g.shaft_length + g.jaw_length) / 2:g}"/><geometry><capsule '
+             f'radius="{g.shaft_radius:g}" length="{g.shaft_length - g.jaw_length:g}"/></geometry></collision>'
+             f'<collision><origin xyz="0 0 {-g.jaw_length / 2:g}"/><geometry><capsule '
+             f'radius="{g.jaw_radius:g}" length="{g.jaw_length:g}"/></geometry></collision></link>',
              '<joint name="yaw" type="revolute"><parent link="mount"/><child link="yaw_link"/>'
              '<axis xyz="0 -1 0"/><limit lower="-3.1416" upper="3.1416" effort="100" velocity="10"/></joint>',
              '<joint name="pitch" type="revolute"><parent link="yaw_link"/><child link="pitch_link"/>'
@@ -129,24 +136,6 @@ def _arm_urdf(name: str, g: InstrumentGeometry, jaws: bool, rgba: Sequence[float
                 f'<axis xyz="{sign} 0 0"/><limit lower="-1.6" upper="1.6" effort="10" velocity="10"/></joint>')
     parts.append("</robot>")
     return "\n".join(parts)
-
-
-def _ellipsoid_obj(path: pathlib.Path, n_u: int = 32, n_v: int = 16) -> None:
-    """A unit-sphere OBJ (scaled to the organ by pybullet's meshScale)."""
-    lines = []
-    for i in range(n_v + 1):
-        v = -math.pi / 2 + math.pi * i / n_v
-        for j in range(n_u):
-            u = 2 * math.pi * j / n_u
-            lines.append(f"v {math.cos(v) * math.cos(u):.6f} {math.cos(v) * math.sin(u):.6f} {math.sin(v):.6f}")
-    for i in range(n_v):
-        for j in range(n_u):
-            a = i * n_u + j + 1
-            b = i * n_u + (j + 1) % n_u + 1
-            c, d = a + n_u, b + n_u
-            lines.append(f"f {a} {b} {d}")
-            lines.append(f"f {a} {d} {c}")
-    path.write_text("\n".join(lines) + "\n")
 
 
 class SurgicalScene:
@@ -219,35 +208,40 @@ class SurgicalScene:
         return p.createMultiBody(0, -1, vis, basePosition=(0.5 * (a + b)).tolist(),
                                  baseOrientation=_quat_from_matrix(R), physicsClientId=cid)
 
+    def _zone_body(self, z: ForbiddenZone, rgba) -> int:
+        p, cid = self._p, self._cid
+        if z.shape == "sphere":
+            kw = {"shapeType": p.GEOM_SPHERE, "radius": z.size[0]}
+        elif z.shape == "capsule":
+            kw = {"shapeType": p.GEOM_CAPSULE, "radius": z.size[1], "length": 2 * z.size[0]}
+        elif z.shape == "box":
+            kw = {"shapeType": p.GEOM_BOX, "halfExtents": list(z.size)}
+        else:  # ellipsoid (tessellated, vertices on the surface) or a triangle mesh
+            mesh = z.mesh if z.is_mesh else ellipsoid_mesh(z.size, 4)
+            kw = {"shapeType": p.GEOM_MESH, "vertices": mesh.vertices.tolist(),
+                  "indices": mesh.faces.ravel().astype(int).tolist()}
+        col_kw = dict(kw)
+        if "length" in col_kw:  # pybullet names the capsule length 'height' for collision shapes
+            col_kw["height"] = col_kw.pop("length")
+        if kw["shapeType"] == p.GEOM_MESH:
+            col_kw["flags"] = p.GEOM_FORCE_CONCAVE_TRIMESH  # exact triangles, not a convex hull
+        col = p.createCollisionShape(physicsClientId=cid, **col_kw)
+        vis = p.createVisualShape(rgbaColor=rgba, physicsClientId=cid, **kw)
+        return p.createMultiBody(0, col, vis, basePosition=list(z.center),
+                                 baseOrientation=_quat_from_matrix(z.rotation), physicsClientId=cid)
+
     def _build_static(self) -> None:
         p, cid = self._p, self._cid
-        self._static_box([0.3, 0.3, 0.01], [0, 0, -0.01], [0.55, 0.45, 0.35, 1])  # table
         self._static_box([0.35, 0.35, 0.01], [0, 0, CEILING_Z + 0.01], [0.9, 0.9, 0.9, 1], collide=False)
-        # Organ: a unit sphere mesh scaled to the ellipsoid.
-        obj = pathlib.Path(self._tmp.name) / "unit_sphere.obj"
-        _ellipsoid_obj(obj)
-        vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=list(ORGAN_SEMI_AXES),
-                                  rgbaColor=[0.75, 0.15, 0.15, 1], physicsClientId=cid)
-        self.organ_body = p.createMultiBody(0, -1, vis, basePosition=self.organ_position.tolist(),
-                                            physicsClientId=cid)
-        # Other tissue zones as translucent primitives.
+        # Every forbidden zone as a static body whose collision shape is the geometry the
+        # clearance monitor checks (what is drawn is what is checked).
+        self.zone_bodies: dict[str, int] = {}
         for z in self.zones:
-            if z.name in ("organ", "table"):
-                continue
-            rgba = [0.9, 0.6, 0.6, 0.5]
-            if z.shape == "sphere":
-                vis = p.createVisualShape(p.GEOM_SPHERE, radius=z.size[0], rgbaColor=rgba, physicsClientId=cid)
-            elif z.shape == "capsule":
-                vis = p.createVisualShape(p.GEOM_CAPSULE, radius=z.size[1], length=2 * z.size[0],
-                                          rgbaColor=rgba, physicsClientId=cid)
-            elif z.shape == "box":
-                vis = p.createVisualShape(p.GEOM_BOX, halfExtents=list(z.size), rgbaColor=rgba,
-                                          physicsClientId=cid)
-            else:
-                vis = p.createVisualShape(p.GEOM_MESH, fileName=str(obj), meshScale=list(z.size),
-                                          rgbaColor=rgba, physicsClientId=cid)
-            p.createMultiBody(0, -1, vis, basePosition=list(z.center),
-                              baseOrientation=_quat_from_matrix(z.rotation), physicsClientId=cid)
+            rgba = {"organ": [0.75, 0.15, 0.15, 1], "table": [0.55, 0.45, 0.35, 1]}.get(z.name, [0.9, 0.6, 0.6, 0.5])
+            self.zone_bodies[z.name] = self._zone_body(z, rgba)
+        if "table" not in self.zone_bodies:
+            self._static_box([0.3, 0.3, 0.01], [0, 0, -0.01], [0.55, 0.45, 0.35, 1], collide=False)
+        self.organ_body = self.zone_bodies.get("organ", -1)
         # Ribcage-like mock-up: rib arcs over the organ (visual only), trocar rings on it.
         bone = [0.92, 0.9, 0.82, 1]
         for y in (-0.15, -0.09, -0.03, 0.03, 0.09, 0.15):

@@ -1,14 +1,23 @@
-"""Forbidden zones and instrument clearances, with python-fcl as the reference.
+"""Forbidden zones and instrument clearances: primitives through C++, meshes through python-fcl.
 
 Instruments are capsules along their shafts (shaft + thinner gripper jaws, see
 :class:`~skilltransfer.sim.InstrumentGeometry`); zones are primitives (sphere, ellipsoid,
-capsule, box), each with a safety margin. :class:`ClearanceMonitor` computes, every control
-tick, the signed clearance of every instrument part to every zone and between instruments.
+capsule, box) or closed triangle meshes (``shape="mesh"``, see :mod:`._mesh`), each with a
+safety margin. :class:`ClearanceMonitor` computes, every control tick, the signed clearance of
+every instrument part to every zone and between instruments.
 
-Two back ends answer the same queries: ``"fast"`` (C++ ``ClearanceChecker``, ~µs per tick)
-and ``"fcl"`` (python-fcl ``distance`` with signed distances enabled). The fast path exists
-because python-fcl costs several µs per call from Python (measured in benchmarks/bench_sim.py);
-tests check the two agree.
+Back ends answering the same queries:
+
+* ``"fast"``: the C++ ``ClearanceChecker`` (~µs per tick), primitives only;
+* ``"fcl"``: python-fcl with BVH meshes and one broad-phase call per tick
+  (:class:`._fcl.FclClearance`): exact below ``exact_within_m``, a lower bound above;
+* ``"fcl_pairwise"``: python-fcl, every pair queried exactly (the reference; slow);
+* ``"auto"`` (default): ``"fast"`` when every zone is a primitive, ``"fcl"`` as soon as one is a
+  mesh. The safety filter and the planner's validity checker build their monitors this way.
+
+Point queries (signed distance and outward normal of the tip, used by the safety filter) are
+answered by the C++ closed forms for primitives and by :meth:`TriangleMesh.point_distance` for
+meshes in every back end.
 """
 
 from __future__ import annotations
@@ -21,7 +30,8 @@ import numpy as np
 from .._core.trocar import ClearanceChecker, Zone, ZoneShape
 from .._validation import check_array, check_positive
 from ..errors import InvalidInputError
-from ._layout import INSTRUMENT, ORGAN_CENTER, ORGAN_SEMI_AXES, InstrumentGeometry
+from ._layout import INSTRUMENT, ORGAN_CENTER, InstrumentGeometry
+from ._mesh import TriangleMesh
 
 __all__ = ["ForbiddenZone", "default_zones", "instrument_capsules", "ClearanceMonitor", "Clearances"]
 
@@ -37,16 +47,20 @@ class ForbiddenZone:
     ----------
     name : str
         Identifier used in reports (``organ``, ``table``, ...).
-    shape : {"sphere", "ellipsoid", "capsule", "box"}
+    shape : {"sphere", "ellipsoid", "capsule", "box", "mesh"}
     center : array_like, shape (3,)
         Centre in the world frame [m].
     size : array_like, shape (3,)
         sphere ``(r, 0, 0)``; ellipsoid semi-axes ``(a, b, c)``; capsule ``(half_length,
-        radius, 0)`` along the local z axis; box half extents ``(hx, hy, hz)`` [m].
+        radius, 0)`` along the local z axis; box half extents ``(hx, hy, hz)`` [m]; ignored
+        for meshes.
     margin : float
         Safety distance [m] instruments must keep from the surface.
     R_world_zone : array_like, shape (3, 3), optional
         Orientation (identity by default).
+    mesh : TriangleMesh, optional
+        The solid for ``shape="mesh"``, in the zone frame (placed at ``center``, rotated by
+        ``R_world_zone``).
     """
 
     name: str
@@ -55,12 +69,27 @@ class ForbiddenZone:
     size: tuple
     margin: float = 0.002
     R_world_zone: tuple | None = None
-    _core: Zone = field(init=False, repr=False, compare=False)
+    mesh: TriangleMesh | None = field(default=None, repr=False, compare=False)
+    _core: Zone | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        if self.shape not in _SHAPES:
-            raise InvalidInputError(f"zone {self.name!r}.shape: expected one of {sorted(_SHAPES)}, "
+        if self.shape not in _SHAPES and self.shape != "mesh":
+            raise InvalidInputError(f"zone {self.name!r}.shape: expected one of {sorted([*_SHAPES, 'mesh'])}, "
                                     f"got {self.shape!r}")
+        if self.shape == "mesh":
+            if not isinstance(self.mesh, TriangleMesh):
+                raise InvalidInputError(f"zone {self.name!r}.mesh: a mesh zone needs a TriangleMesh")
+            c = check_array(self.center, f"zone {self.name!r}.center", shape=(3,))
+            R = np.eye(3) if self.R_world_zone is None else check_array(
+                self.R_world_zone, f"zone {self.name!r}.R_world_zone", shape=(3, 3))
+            check_positive(self.margin, f"zone {self.name!r}.margin", allow_zero=True)
+            object.__setattr__(self, "center", tuple(float(v) for v in c))
+            object.__setattr__(self, "size", (0.0, 0.0, 0.0))
+            object.__setattr__(self, "R_world_zone", tuple(map(tuple, R.tolist())))
+            object.__setattr__(self, "_core", None)
+            return
+        if self.mesh is not None:
+            raise InvalidInputError(f"zone {self.name!r}.mesh: only shape 'mesh' takes a mesh")
         c = check_array(self.center, f"zone {self.name!r}.center", shape=(3,))
         s = check_array(self.size, f"zone {self.name!r}.size", shape=(3,))
         R = np.eye(3) if self.R_world_zone is None else check_array(
@@ -78,10 +107,37 @@ class ForbiddenZone:
     def rotation(self) -> np.ndarray:
         return np.array(self.R_world_zone)
 
+    @property
+    def is_mesh(self) -> bool:
+        return self.shape == "mesh"
+
+    def world_mesh(self) -> TriangleMesh:
+        """The zone's mesh in the world frame (mesh zones only)."""
+        if self.mesh is None:
+            raise InvalidInputError(f"zone {self.name!r}: not a mesh zone")
+        return self.mesh.transformed(self.rotation, np.array(self.center))
+
+    def point_distance(self, p: np.ndarray, exact_within_m: float = np.inf) -> tuple[float, np.ndarray]:
+        """Signed distance [m] of a world point to this zone's surface and the outward normal.
+
+        Meshes: beyond ``exact_within_m`` from the mesh's box, a lower bound (see
+        :meth:`TriangleMesh.point_distance`); primitives are always exact.
+        """
+        if self.mesh is not None:
+            R = self.rotation
+            d, n = self.mesh.point_distance((np.asarray(p, float) - np.array(self.center)) @ R, exact_within_m)
+            return d, R @ n
+        d, n = ClearanceChecker([self._core]).point_distance(0, np.asarray(p, float))
+        return float(d), np.asarray(n)
+
     def fcl_geometry(self):
         """The python-fcl geometry of this zone (centred at its local origin)."""
         import fcl
 
+        if self.mesh is not None:
+            from ._fcl import zone_fcl_object
+
+            return zone_fcl_object(self)[1]
         s = self.size
         if self.shape == "sphere":
             return fcl.Sphere(s[0])
@@ -92,14 +148,18 @@ class ForbiddenZone:
         return fcl.Box(2 * s[0], 2 * s[1], 2 * s[2])
 
     def fcl_object(self):
-        import fcl
+        from ._fcl import zone_fcl_object
 
-        return fcl.CollisionObject(self.fcl_geometry(), fcl.Transform(self.rotation, np.array(self.center)))
+        return zone_fcl_object(self)[0]
 
 
 def default_zones(organ_position: Sequence[float] = ORGAN_CENTER, *,
-                  organ_margin: float = 0.002, extra: Iterable[ForbiddenZone] = ()) -> list[ForbiddenZone]:
+                  organ_margin: float = 0.002, extra: Iterable[ForbiddenZone] = (),
+                  scene: str = "four_arm") -> list[ForbiddenZone]:
     """The forbidden zones of the mock-up: organ, table, vessel and two lung lobes.
+
+    They are read from the scene's built-in zone file (``skilltransfer/sim/data/zones/``,
+    see :func:`~skilltransfer.sim.load_zone_file`).
 
     Parameters
     ----------
@@ -109,16 +169,15 @@ def default_zones(organ_position: Sequence[float] = ORGAN_CENTER, *,
         Safety margin of the organ [m].
     extra : iterable of ForbiddenZone
         Zones appended (e.g. an obstacle for planning).
+    scene : {"four_arm", "two_arm"}
+        Whose built-in file to read (both scenes share the mock-up's tissue).
     """
+    from ._zonefile import builtin_zone_file, load_zone_file
+
     c = check_array(organ_position, "organ_position", shape=(3,))
-    zones = [
-        ForbiddenZone("organ", "ellipsoid", tuple(c), ORGAN_SEMI_AXES, organ_margin),
-        ForbiddenZone("table", "box", (0.0, 0.0, -0.01), (0.30, 0.30, 0.01), 0.005),
-        ForbiddenZone("vessel", "capsule", tuple(c + [0.0, 0.075, -0.01]), (0.07, 0.01, 0.0), 0.003,
-                      R_world_zone=((0, 0, 1), (0, 1, 0), (-1, 0, 0))),
-        ForbiddenZone("lung_left", "ellipsoid", tuple(c + [-0.16, 0.0, 0.02]), (0.04, 0.07, 0.05), 0.003),
-        ForbiddenZone("lung_right", "ellipsoid", tuple(c + [0.16, 0.0, 0.02]), (0.04, 0.07, 0.05), 0.003),
-    ]
+    zones = load_zone_file(builtin_zone_file(scene), organ_position=c).zones
+    zones = [ForbiddenZone(z.name, z.shape, z.center, z.size, organ_margin, z.R_world_zone)
+             if z.name == "organ" else z for z in zones]
     zones.extend(extra)
     names = [z.name for z in zones]
     if len(set(names)) != len(names):
@@ -170,6 +229,10 @@ class Clearances:
     jaw: np.ndarray
 
 
+#: Back ends of :class:`ClearanceMonitor`.
+BACKENDS = ("auto", "fast", "fcl", "fcl_pairwise")
+
+
 class ClearanceMonitor:
     """Signed clearances of instruments to forbidden zones and to each other, per tick.
 
@@ -177,32 +240,61 @@ class ClearanceMonitor:
     ----------
     zones : sequence of ForbiddenZone
     geometry : InstrumentGeometry
-    backend : {"fast", "fcl"}
-        C++ fast path or python-fcl (reference).
+    backend : {"auto", "fast", "fcl", "fcl_pairwise"}
+        ``"auto"``: C++ fast path if every zone is a primitive, python-fcl broad phase if any is
+        a mesh; ``"fast"`` (primitives only), ``"fcl"`` (broad phase, exact below
+        ``exact_within_m``), ``"fcl_pairwise"`` (every pair exact; reference).
+    exact_within_m : float
+        ``"fcl"`` only: clearances below this are exact, larger ones are lower bounds (>= it).
     """
 
     def __init__(self, zones: Sequence[ForbiddenZone], geometry: InstrumentGeometry = INSTRUMENT,
-                 backend: Literal["fast", "fcl"] = "fast") -> None:
-        if backend not in ("fast", "fcl"):
-            raise InvalidInputError(f"backend: expected 'fast' or 'fcl', got {backend!r}")
+                 backend: Literal["auto", "fast", "fcl", "fcl_pairwise"] = "auto",
+                 exact_within_m: float = 0.02) -> None:
+        if backend not in BACKENDS:
+            raise InvalidInputError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
         self.zones = list(zones)
+        has_mesh = any(z.is_mesh for z in self.zones)
+        if backend == "auto":
+            backend = "fcl" if has_mesh else "fast"
+        if backend == "fast" and has_mesh:
+            raise InvalidInputError("backend 'fast': the C++ fast path knows only primitive zones; "
+                                    "use 'auto' or 'fcl' for mesh zones")
         self.geometry = geometry
         self.backend = backend
+        self.exact_within_m = check_positive(exact_within_m, "exact_within_m")
+        if self.exact_within_m < max([z.margin for z in self.zones], default=0.0):
+            raise InvalidInputError(f"exact_within_m: {exact_within_m} m is below the largest zone margin")
         self.margins = np.array([z.margin for z in self.zones])
         self.zone_names = [z.name for z in self.zones]
-        self._checker = ClearanceChecker([z._core for z in self.zones])
-        if backend == "fcl":
+        self._prim = [k for k, z in enumerate(self.zones) if not z.is_mesh]
+        self._mesh_idx = [k for k, z in enumerate(self.zones) if z.is_mesh]
+        self._checker = ClearanceChecker([self.zones[k]._core for k in self._prim])
+        if backend in ("fcl", "fcl_pairwise"):
             import fcl
 
             self._fcl = fcl
-            self._zone_objs = [z.fcl_object() for z in self.zones]
             self._request = fcl.DistanceRequest()
             self._signed = fcl.DistanceRequest(enable_signed_distance=True)
+            self._engine = None
+            if backend == "fcl_pairwise":
+                self._zone_objs = [z.fcl_object() for z in self.zones]
 
     def point_distance(self, point: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Signed distances (n_zones,) of a point to every zone and outward normals (n_zones, 3)."""
-        out = [self._checker.point_distance(k, point) for k in range(len(self.zones))]
-        return np.array([d for d, _ in out]), np.array([n for _, n in out]).reshape(-1, 3)
+        """Signed distances (n_zones,) of a point to every zone and outward normals (n_zones, 3).
+
+        Exact for primitives; for meshes exact within ``exact_within_m`` of the mesh's box and a
+        lower bound beyond (in every back end).
+        """
+        n = len(self.zones)
+        d = np.empty(n)
+        nrm = np.empty((n, 3))
+        for j, k in enumerate(self._prim):
+            dj, nj = self._checker.point_distance(j, point)
+            d[k], nrm[k] = dj, nj
+        for k in self._mesh_idx:
+            d[k], nrm[k] = self.zones[k].point_distance(point, self.exact_within_m)
+        return d, nrm
 
     def __call__(self, tips: np.ndarray, directions: np.ndarray) -> Clearances:
         """Clearances for n instruments given tips (n, 3) and shaft directions (n, 3)."""
@@ -215,7 +307,15 @@ class ClearanceMonitor:
                 tips, directions, g.shaft_length, g.shaft_radius, g.jaw_length, g.jaw_radius)
             return Clearances(zone=zone, pair=pair, jaw=jaw)
         a, b, r = instrument_capsules(tips, directions, self.geometry)
-        z, p = self._fcl_clearances(a, b, r)
+        if self.backend == "fcl":
+            if self._engine is None or self._engine.m != 2 * n:
+                from ._fcl import FclClearance
+
+                self._engine = FclClearance(self.zones, 2 * n, r, exact_within_m=self.exact_within_m,
+                                            skip_pair=lambda i, j, n=n: i % n == j % n)
+            z, p = self._engine(a, b)
+        else:
+            z, p = self._fcl_clearances(a, b, r)
         zone = np.minimum(z[:n], z[n:])
         # Pairs between instruments: (shaft|jaw of i) x (shaft|jaw of j); index 0 shaft, 1 jaw.
         p4 = p.reshape(2, n, 2, n)
@@ -226,39 +326,41 @@ class ClearanceMonitor:
         return Clearances(zone=zone, pair=pair, jaw=jaw)
 
     def _capsule_objects(self, a, b, r):
+        from ._fcl import capsule_rotation
+
         fcl = self._fcl
         objs = []
         for ai, bi, ri in zip(a, b, r):
             axis = bi - ai
             L = float(np.linalg.norm(axis))
-            z = axis / L
-            # Rotation taking local z to the segment axis (Rodrigues, from z to z').
-            v = np.cross([0.0, 0.0, 1.0], z)
-            s, c = np.linalg.norm(v), z[2]
-            if s < 1e-12:
-                R = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-            else:
-                K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-                R = np.eye(3) + K + K @ K * ((1 - c) / s**2)
+            R = capsule_rotation(axis / L)
             objs.append(fcl.CollisionObject(fcl.Capsule(float(ri), L), fcl.Transform(R, 0.5 * (ai + bi))))
         return objs
 
-    def _fcl_distance(self, o1, o2) -> float:
+    def _fcl_distance(self, o1, o2, zone: ForbiddenZone | None = None, mid: np.ndarray | None = None) -> float:
         # Unsigned distance is the accurate query for separated objects; FCL returns -1 on
-        # contact, and only then is the (GJK/EPA, less accurate) signed query asked.
+        # contact, and only then is the (GJK/EPA, less accurate) signed query asked. Meshes have
+        # no signed query: contact depth from a collision query, inside test for enclosed parts.
         d = self._fcl.distance(o1, o2, self._request, self._fcl.DistanceResult())
+        if zone is not None and zone.is_mesh:
+            if d >= 0:
+                inside = zone.mesh.contains((mid - np.array(zone.center)) @ zone.rotation)
+                return -float(d) if inside else float(d)
+            req = self._fcl.CollisionRequest(num_max_contacts=64, enable_contact=True)
+            res = self._fcl.CollisionResult()
+            self._fcl.collide(o1, o2, req, res)
+            return -max(max((c.penetration_depth for c in res.contacts), default=0.0), 1e-9)
         if d < 0:
             d = self._fcl.distance(o1, o2, self._signed, self._fcl.DistanceResult())
         return float(d)
 
     def _fcl_clearances(self, a, b, r):
-        fcl = self._fcl
         caps = self._capsule_objects(a, b, r)
         m = len(caps)
         z = np.empty((m, len(self._zone_objs)))
         for i, c in enumerate(caps):
             for k, o in enumerate(self._zone_objs):
-                z[i, k] = self._fcl_distance(c, o)
+                z[i, k] = self._fcl_distance(c, o, self.zones[k], 0.5 * (a[i] + b[i]))
         p = np.full((m, m), np.inf)
         n = m // 2
         for i in range(m):
