@@ -16,7 +16,8 @@ from ..errors import SkillTransferError
 
 __all__ = ["main", "build_parser"]
 
-_COMMAND_MODULES = ("_plugins", "_info", "_demo", "_fluid", "_reproduce", "_learn", "_instantiate", "_sim")
+_COMMAND_MODULES = ("_plugins", "_info", "_demo", "_fluid", "_reproduce", "_learn", "_instantiate", "_sim",
+                    "_campaign")
 
 
 def build_parser() -> argparse.ArgumentParser:

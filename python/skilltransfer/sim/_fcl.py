@@ -17,7 +17,8 @@ mix of primitive and triangle-mesh zones:
 * pairs farther apart are reported as the larger of ``exact_within_m`` and the gap between
   their axis-aligned boxes: a lower bound of the true clearance, always >= ``exact_within_m``.
   Clearances below ``exact_within_m`` are exact; every margin decision (margins are a few mm,
-  ``exact_within_m`` defaults to 2 cm) is therefore exact.
+  ``exact_within_m`` defaults to 1 cm and may not be smaller than the largest margin) is
+  therefore exact.
 
 Signed values: python-fcl returns -1 on contact unless signed distance is requested, and it has
 no signed distance for meshes. Penetrating pairs are therefore reported negative with FCL's
@@ -28,6 +29,7 @@ as minus its distance to the surface.
 
 from __future__ import annotations
 
+import math
 from typing import Sequence
 
 import numpy as np
@@ -44,6 +46,16 @@ def capsule_rotation(axis: np.ndarray) -> np.ndarray:
         return np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
     K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
     return np.eye(3) + K + K @ K * ((1 - c) / s**2)
+
+
+def capsule_quaternion(ax: float, ay: float, az: float) -> np.ndarray:
+    """Quaternion (w, x, y, z) turning local z onto the unit vector (ax, ay, az) (scalar maths:
+    this runs for every instrument part at every tick)."""
+    w, x, y = 1.0 + az, -ay, ax
+    n = math.sqrt(w * w + x * x + y * y)
+    if n < 1e-9:
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    return np.array([w / n, x / n, y / n, 0.0])
 
 
 def zone_fcl_object(zone):
@@ -89,14 +101,16 @@ class FclClearance:
         Instrument parts per tick (2 per arm: shafts then jaws).
     radii : sequence of float
         Capsule radius of each part [m].
+    lengths : sequence of float
+        Capsule axis length of each part [m] (fixed: the instrument geometry).
     exact_within_m : float
         Pairs closer than this get exact distances; farther ones a lower bound >= this.
     skip_pair : callable(i, j) -> bool
         Capsule pairs that are not compared (shaft and jaw of one instrument).
     """
 
-    def __init__(self, zones: Sequence, n_capsules: int, radii: Sequence[float], *,
-                 exact_within_m: float = 0.02, skip_pair=None) -> None:
+    def __init__(self, zones: Sequence, n_capsules: int, radii: Sequence[float], lengths: Sequence[float], *,
+                 exact_within_m: float = 0.01, skip_pair=None) -> None:
         import fcl
 
         self._fcl = fcl
@@ -114,73 +128,68 @@ class FclClearance:
         self._is_mesh = np.array([z.shape == "mesh" for z in self.zones], bool)
         self._caps: list = []
         self._proxies: list = []
-        self._lengths = np.full(self.m, np.nan)
-        self._key: dict[int, tuple[str, int]] = {id(g): ("z", k) for k, g in enumerate(self._zone_geoms)}
-        self._capsule_type = fcl.Capsule(1.0, 1.0).getNodeType()
+        self._lengths = np.asarray(lengths, float)
+        self._zone_at: dict[tuple, list[int]] = {}
+        for k, o in enumerate(self._zone_objs):
+            self._zone_at.setdefault(tuple(o.getTranslation().tolist()), []).append(k)
         self._manager = fcl.DynamicAABBTreeCollisionManager()
         self._manager.registerObjects(self._zone_objs)
-        self._built = False
+        self._build()
         self._creq = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
         self._dreq = fcl.DistanceRequest()
         self._sreq = fcl.DistanceRequest(enable_signed_distance=True)
         self._depth_req = fcl.CollisionRequest(num_max_contacts=64, enable_contact=True)
         self.n_exact = 0  # exact narrow-phase queries in the last call (for benchmarks)
 
-    def _ensure(self, lengths: np.ndarray) -> None:
-        """(Re)build capsule and proxy geometries when the part lengths change."""
-        if self._built and np.allclose(lengths, self._lengths, rtol=0, atol=1e-12):
-            return
+    def _build(self) -> None:
         fcl = self._fcl
-        for o in self._proxies:
-            self._manager.unregisterObject(o)
-        self._key = {k: v for k, v in self._key.items() if v[0] == "z"}
         self._caps, self._proxies, self._geoms = [], [], []
         for i in range(self.m):
-            L = max(float(lengths[i]), 1e-9)
+            L = max(float(self._lengths[i]), 1e-9)
             cg = fcl.Capsule(float(self.radii[i]), L)
             pg = fcl.Capsule(float(self.radii[i]) + self.band, L)
             self._caps.append(fcl.CollisionObject(cg, fcl.Transform()))
             self._proxies.append(fcl.CollisionObject(pg, fcl.Transform()))
-            self._key[id(pg)] = ("c", i)
             self._geoms.append((cg, pg))
         self._manager.registerObjects(self._proxies)
         self._manager.setup()
-        self._lengths = lengths.copy()
-        self._built = True
+        self._skip_mask = np.array([[i == j or self._skip(i, j) for j in range(self.m)] for i in range(self.m)])
 
-    def _pairs(self) -> set[tuple[int, int, int]]:
-        """Pairs whose grown shapes touch: {(kind, i, k)}; kind 0 zone, 1 capsule-capsule."""
-        found: set = set()
-        fcl, req, key, cap = self._fcl, self._creq, self._key, self._capsule_type
+    def _pairs(self, mid: list) -> tuple[list, list]:
+        """Candidate pairs of one broad-phase call: (capsule, zone) and (capsule, capsule).
+
+        The callback identifies objects by their translation (the capsules' are this tick's
+        mid-points, the zones' their fixed centres) rather than by a narrow-phase query, so
+        it costs one lookup per box-overlapping pair; static zone-zone pairs are dropped.
+        """
+        zone_of, skip = self._zone_at, self._skip_mask
+        cap_of = {tuple(m): i for i, m in enumerate(mid)}
+        cz: list = []
+        cc: list = []
 
         def cb(o1, o2, _):
-            # Every proxy is a capsule: a pair without one is zone-zone (static), skip it unqueried.
-            if o1.getNodeType() != cap and o2.getNodeType() != cap:
+            t1, t2 = tuple(o1.getTranslation().tolist()), tuple(o2.getTranslation().tolist())
+            i, j = cap_of.get(t1), cap_of.get(t2)
+            if i is None and j is None:
+                return False  # zone-zone
+            if i is not None and j is not None:
+                if not skip[i, j]:
+                    cc.append((i, j))
                 return False
-            res = fcl.CollisionResult()
-            if fcl.collide(o1, o2, req, res) and res.contacts:
-                c = res.contacts[0]
-                a, b = key.get(id(c.o1)), key.get(id(c.o2))
-                if a is None or b is None:
-                    return False
-                if a[0] == "z" and b[0] == "z":
-                    return False
-                if a[0] == "z":
-                    a, b = b, a
-                if b[0] == "z":
-                    found.add((0, a[1], b[1]))
-                elif a[1] != b[1]:
-                    found.add((1, min(a[1], b[1]), max(a[1], b[1])))
+            if i is None:
+                i, t1, t2 = j, t2, t1
+            for k in zone_of.get(t2, ()):
+                cz.append((i, k))
             return False
 
         self._manager.collide(None, cb)
-        return found
+        return cz, cc
 
     def _signed(self, o1, o2, zone_k: int | None, cap_i: int | None, a=None, b=None) -> float:
         fcl = self._fcl
         d = fcl.distance(o1, o2, self._dreq, fcl.DistanceResult())
         if d >= 0:
-            if zone_k is not None and self._is_mesh[zone_k]:
+            if zone_k is not None and self._is_mesh[zone_k] and self._in_box(a, b, zone_k):
                 # No surface contact: the capsule is wholly outside or wholly inside the solid.
                 z = self.zones[zone_k]
                 local = (0.5 * (a + b) - np.array(z.center)) @ z.rotation
@@ -194,18 +203,24 @@ class FclClearance:
             return -max(float(depth), 1e-9)
         return float(min(fcl.distance(o1, o2, self._sreq, fcl.DistanceResult()), -1e-12))
 
+    def _in_box(self, a: np.ndarray, b: np.ndarray, k: int) -> bool:
+        """Both segment ends inside zone k's box (necessary for lying inside the solid)."""
+        lo, hi = self._zlo[k], self._zhi[k]
+        return bool(np.all((a >= lo) & (a <= hi) & (b >= lo) & (b <= hi)))
+
     def __call__(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Clearances of capsules (a[i], b[i], radii[i]) to zones (m, n_zones) and to each other (m, m)."""
         fcl = self._fcl
-        axis = b - a
-        lengths = np.linalg.norm(axis, axis=1)
-        self._ensure(lengths)
+        axis = (b - a).tolist()
+        mid = 0.5 * (a + b)
         for i in range(self.m):
-            tf = fcl.Transform(capsule_rotation(axis[i] / lengths[i]), 0.5 * (a[i] + b[i]))
+            ax, ay, az = axis[i]
+            L = math.sqrt(ax * ax + ay * ay + az * az)
+            tf = fcl.Transform(capsule_quaternion(ax / L, ay / L, az / L), mid[i])
             self._caps[i].setTransform(tf)
             self._proxies[i].setTransform(tf)
         self._manager.update(self._proxies)
-        pairs = self._pairs()
+        cz, cc = self._pairs(mid.tolist())
         # Lower bounds from axis-aligned boxes for everything, exact values for close pairs.
         lo = np.minimum(a, b) - self.radii[:, None]
         hi = np.maximum(a, b) + self.radii[:, None]
@@ -215,21 +230,26 @@ class FclClearance:
         gap_c = np.linalg.norm(np.maximum(0.0, np.maximum(lo[None] - hi[:, None], lo[:, None] - hi[None])),
                                axis=2)
         p = np.maximum(gap_c, self.band)
-        for i in range(self.m):
-            for j in range(self.m):
-                if i == j or self._skip(i, j):
-                    p[i, j] = np.inf
-        self.n_exact = len(pairs)
-        for kind, i, k in pairs:
-            if kind == 0:
+        p[self._skip_mask] = np.inf
+        req, n_exact = self._creq, 0
+        exact = set()
+        for i, k in cz:
+            # Grown capsule touching the zone <=> clearance below the band: then query exactly.
+            if fcl.collide(self._proxies[i], self._zone_objs[k], req, fcl.CollisionResult()):
                 z[i, k] = self._signed(self._caps[i], self._zone_objs[k], k, i, a[i], b[i])
-            elif not self._skip(i, k):
-                p[i, k] = p[k, i] = self._signed(self._caps[i], self._caps[k], None, None)
+                exact.add((i, k))
+                n_exact += 1
+        for i, j in cc:  # capsule-capsule distances are closed form in FCL: cheap, always exact
+            p[i, j] = p[j, i] = self._signed(self._caps[i], self._caps[j], None, None)
+            n_exact += 1
+        self.n_exact = n_exact
         # Inside-mesh check for parts whose box overlaps a mesh zone but got no contact.
         if self._is_mesh.any():
-            cand = np.argwhere((gap_z == 0.0) & self._is_mesh[None, :])
+            inside_box = np.all((a[:, None] >= self._zlo[None]) & (a[:, None] <= self._zhi[None]) &
+                                (b[:, None] >= self._zlo[None]) & (b[:, None] <= self._zhi[None]), axis=2)
+            cand = np.argwhere(inside_box & self._is_mesh[None, :])
             for i, k in cand:
-                if (0, int(i), int(k)) in pairs:
+                if (int(i), int(k)) in exact:
                     continue
                 zn = self.zones[k]
                 local = (0.5 * (a[i] + b[i]) - np.array(zn.center)) @ zn.rotation

@@ -250,7 +250,7 @@ class ClearanceMonitor:
 
     def __init__(self, zones: Sequence[ForbiddenZone], geometry: InstrumentGeometry = INSTRUMENT,
                  backend: Literal["auto", "fast", "fcl", "fcl_pairwise"] = "auto",
-                 exact_within_m: float = 0.02) -> None:
+                 exact_within_m: float = 0.01) -> None:
         if backend not in BACKENDS:
             raise InvalidInputError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
         self.zones = list(zones)
@@ -270,6 +270,12 @@ class ClearanceMonitor:
         self._prim = [k for k, z in enumerate(self.zones) if not z.is_mesh]
         self._mesh_idx = [k for k, z in enumerate(self.zones) if z.is_mesh]
         self._checker = ClearanceChecker([self.zones[k]._core for k in self._prim])
+        if self._mesh_idx:
+            from ._fcl import zone_aabb
+
+            boxes = [zone_aabb(self.zones[k]) for k in self._mesh_idx]
+            self._mesh_lo = np.array([lo for lo, _ in boxes])
+            self._mesh_hi = np.array([hi for _, hi in boxes])
         if backend in ("fcl", "fcl_pairwise"):
             import fcl
 
@@ -292,8 +298,16 @@ class ClearanceMonitor:
         for j, k in enumerate(self._prim):
             dj, nj = self._checker.point_distance(j, point)
             d[k], nrm[k] = dj, nj
-        for k in self._mesh_idx:
-            d[k], nrm[k] = self.zones[k].point_distance(point, self.exact_within_m)
+        if self._mesh_idx:
+            # Box gaps of every mesh zone at once; only meshes near the point are queried.
+            p = np.asarray(point, float)
+            off = p - np.clip(p, self._mesh_lo, self._mesh_hi)
+            gap = np.sqrt(np.einsum("ij,ij->i", off, off))
+            for j, k in enumerate(self._mesh_idx):
+                if gap[j] > self.exact_within_m:
+                    d[k], nrm[k] = gap[j], off[j] / gap[j]
+                else:
+                    d[k], nrm[k] = self.zones[k].point_distance(p, self.exact_within_m)
         return d, nrm
 
     def __call__(self, tips: np.ndarray, directions: np.ndarray) -> Clearances:
@@ -311,7 +325,8 @@ class ClearanceMonitor:
             if self._engine is None or self._engine.m != 2 * n:
                 from ._fcl import FclClearance
 
-                self._engine = FclClearance(self.zones, 2 * n, r, exact_within_m=self.exact_within_m,
+                lengths = np.linalg.norm(b - a, axis=1)
+                self._engine = FclClearance(self.zones, 2 * n, r, lengths, exact_within_m=self.exact_within_m,
                                             skip_pair=lambda i, j, n=n: i % n == j % n)
             z, p = self._engine(a, b)
         else:

@@ -1,0 +1,27 @@
+"""Experiment campaigns: grids or random samples of runs, on a process pool or on Ray.
+
+Examples
+--------
+>>> from skilltransfer.experiments import grid
+>>> len(grid({"rate_hz": [50, 150], "n_demos": [5, 10]}, seeds=range(3)))
+12
+
+See :func:`run_campaign`, :class:`LocalExecutor`, :class:`RayExecutor` and ``docs/safety.md``.
+"""
+
+from ._campaign import (
+    Campaign,
+    CampaignResult,
+    RunSpec,
+    execute_run,
+    grid,
+    random_sample,
+    read_journal,
+    run_campaign,
+    summarise_records,
+)
+from ._executors import LocalExecutor, RayExecutor, make_executor
+
+__all__ = ["Campaign", "CampaignResult", "RunSpec", "execute_run", "grid", "random_sample",
+           "read_journal", "run_campaign", "summarise_records", "LocalExecutor", "RayExecutor",
+           "make_executor"]

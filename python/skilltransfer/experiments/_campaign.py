@@ -1,0 +1,376 @@
+"""Campaigns: many independent runs of one function over parameters x seeds.
+
+A campaign is a list of :class:`RunSpec` (``run_id``, ``params``, ``seed``) and a run function
+named by ``"package.module:function"`` (a name, not a pickled object, so that any executor's
+workers import it themselves). The function takes ``(params: dict, seed: int)`` and returns a
+flat dict of JSON scalars. :func:`run_campaign` executes the runs that are not done yet, appends
+each finished run (ok or failed, with its error) as one line to ``runs.jsonl`` in the output
+folder, and writes ``results.csv`` (+ ``results.parquet`` if pyarrow is installed),
+``summary.json`` and ``summary.png`` atomically at the end.
+
+Appending: the parent process is the only writer; each record is one ``write`` of one line on
+a file opened with ``O_APPEND`` followed by ``fsync``, so an interrupted campaign leaves whole
+records (a torn last line from a power cut is ignored when reading back). Re-running the same
+campaign reads the journal and skips every run already recorded.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import importlib
+import io
+import itertools
+import json
+import math
+import os
+import pathlib
+import sys
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .._atomic import atomic_write_bytes, atomic_write_text
+from ..errors import InvalidInputError
+
+__all__ = ["RunSpec", "Campaign", "grid", "random_sample", "run_campaign", "CampaignResult",
+           "execute_run", "read_journal"]
+
+JOURNAL = "runs.jsonl"
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """One run: its id (stable over re-runs), parameters and seed."""
+
+    run_id: str
+    params: Mapping[str, Any]
+    seed: int
+
+
+def _run_id(params: Mapping[str, Any], seed: int) -> str:
+    blob = json.dumps({"p": dict(params), "s": int(seed)}, sort_keys=True, default=float)
+    return hashlib.sha1(blob.encode()).hexdigest()[:12]
+
+
+def grid(params: Mapping[str, Sequence[Any]], seeds: Iterable[int]) -> list[RunSpec]:
+    """Every combination of the parameter values, times every seed.
+
+    Examples
+    --------
+    >>> [(r.params, r.seed) for r in grid({"a": [1, 2]}, seeds=[0, 1])]
+    [({'a': 1}, 0), ({'a': 1}, 1), ({'a': 2}, 0), ({'a': 2}, 1)]
+    """
+    keys = list(params)
+    seeds = [int(s) for s in seeds]
+    runs = []
+    for values in itertools.product(*(list(params[k]) for k in keys)):
+        p = dict(zip(keys, values))
+        runs.extend(RunSpec(_run_id(p, s), p, s) for s in seeds)
+    return runs
+
+
+def random_sample(space: Mapping[str, Any], n: int, *, seed: int = 0) -> list[RunSpec]:
+    """``n`` runs with parameters drawn from ``space``, each with its own seed.
+
+    ``space`` maps a name to ``(low, high)`` (uniform float), ``range``/list (uniform choice) or a
+    callable ``f(rng) -> value``. Run ``i`` draws from ``numpy.random.default_rng([seed, i])``,
+    so the first ``k`` runs of a campaign of ``n`` are the runs of a campaign of ``k``.
+    """
+    if int(n) < 0:
+        raise InvalidInputError(f"n: expected >= 0, got {n}")
+    runs = []
+    for i in range(int(n)):
+        rng = np.random.default_rng([int(seed), i])
+        p: dict[str, Any] = {}
+        for k, spec in space.items():
+            if callable(spec):
+                v = spec(rng)
+            elif isinstance(spec, tuple) and len(spec) == 2:
+                v = float(rng.uniform(float(spec[0]), float(spec[1])))
+            elif isinstance(spec, (list, range)):
+                v = list(spec)[int(rng.integers(len(spec)))]
+            else:
+                raise InvalidInputError(f"space[{k!r}]: expected (low, high), a list or a callable")
+            p[k] = v.item() if isinstance(v, np.generic) else v
+        s = int(rng.integers(2**31 - 1))
+        runs.append(RunSpec(f"{i:06d}-{_run_id(p, s)[:6]}", p, s))
+    return runs
+
+
+@dataclass
+class Campaign:
+    """A named set of runs of one function.
+
+    Parameters
+    ----------
+    name : str
+    function : str
+        ``"package.module:function"``; called as ``function(params, seed) -> dict``.
+    runs : list of RunSpec
+    preload : sequence of str
+        Modules worker processes import before the first run (cheap forks afterwards).
+    """
+
+    name: str
+    function: str
+    runs: list[RunSpec]
+    preload: Sequence[str] = ()
+
+    def __post_init__(self) -> None:
+        if ":" not in self.function:
+            raise InvalidInputError(f"function: expected 'package.module:function', got {self.function!r}")
+        ids = [r.run_id for r in self.runs]
+        if len(set(ids)) != len(ids):
+            raise InvalidInputError("runs: run ids must be unique (repeated parameters and seed?)")
+
+
+def _resolve(name: str) -> Callable:
+    mod, _, attr = name.partition(":")
+    obj: Any = importlib.import_module(mod)
+    for part in attr.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _scalar(v: Any) -> Any:
+    if isinstance(v, np.generic):
+        v = v.item()
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    if v is None or isinstance(v, (bool, int, float, str)):
+        return v
+    return json.dumps(v, default=str)
+
+
+def execute_run(function: str, run_id: str, params: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """Run one campaign run in this process; never raises (failures become records)."""
+    t0 = time.perf_counter()
+    rec: dict[str, Any] = {"run_id": run_id, "seed": int(seed)}
+    rec.update({f"param.{k}": _scalar(v) for k, v in params.items()})
+    try:
+        out = _resolve(function)(dict(params), int(seed))
+        if not isinstance(out, Mapping):
+            raise TypeError(f"run function returned {type(out).__name__}, expected a dict")
+        rec["status"] = "ok"
+        rec["error"] = None
+        rec.update({k: _scalar(v) for k, v in out.items()})
+    except Exception as exc:  # noqa: BLE001 - a failing run is recorded, the campaign goes on
+        rec["status"] = "error"
+        rec["error"] = f"{type(exc).__name__}: {exc}"[:500]
+    rec["wall_s"] = time.perf_counter() - t0
+    return rec
+
+
+def read_journal(path: str | pathlib.Path) -> list[dict[str, Any]]:
+    """Records of ``runs.jsonl`` (a torn last line is skipped)."""
+    p = pathlib.Path(path)
+    if not p.is_file():
+        return []
+    out = []
+    for line in p.read_text(encoding="utf-8").splitlines():
+        try:
+            out.append(json.loads(line))
+        except json.JSONDecodeError:
+            continue
+    return out
+
+
+class _Journal:
+    def __init__(self, path: pathlib.Path) -> None:
+        self.path = path
+        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
+
+    def append(self, rec: Mapping[str, Any]) -> None:
+        line = (json.dumps(rec, sort_keys=True) + "\n").encode()
+        os.write(self._fd, line)
+        os.fsync(self._fd)
+
+    def close(self) -> None:
+        os.close(self._fd)
+
+
+class _Progress:
+    def __init__(self, total: int, label: str, enabled: bool) -> None:
+        self.total, self.label, self.enabled = total, label, enabled
+        self.done = self.failed = 0
+        self.t0 = time.perf_counter()
+        self._last = 0.0
+
+    def update(self, ok: bool) -> None:
+        self.done += 1
+        self.failed += not ok
+        now = time.perf_counter()
+        if not self.enabled or (now - self._last < 0.5 and self.done < self.total):
+            return
+        self._last = now
+        frac = self.done / max(self.total, 1)
+        rate = self.done / max(now - self.t0, 1e-9)
+        eta = (self.total - self.done) / rate if rate > 0 else float("inf")
+        bar = "#" * int(30 * frac)
+        sys.stderr.write(f"\r[{self.label}] [{bar:<30}] {self.done}/{self.total} "
+                         f"({self.failed} failed) {rate:.2f} runs/s, ETA {eta:.0f} s ")
+        if self.done >= self.total:
+            sys.stderr.write("\n")
+        sys.stderr.flush()
+
+
+@dataclass
+class CampaignResult:
+    """What :func:`run_campaign` produced.
+
+    Attributes
+    ----------
+    records : list of dict
+        Every recorded run of the campaign (this call's and earlier ones'), in campaign order.
+    summary : dict
+    skipped : int
+        Runs already done before this call.
+    wall_s : float
+        Wall time of this call.
+    files : dict
+    """
+
+    records: list[dict[str, Any]]
+    summary: dict[str, Any]
+    skipped: int
+    wall_s: float
+    files: dict[str, str] = field(default_factory=dict)
+
+
+def run_campaign(campaign: Campaign, out_dir: str | pathlib.Path, *, executor: Any = None,
+                 progress: bool = True, retry_errors: bool = False,
+                 summarise: Callable[[list[dict]], dict] | None = None,
+                 plot: Callable[[list[dict]], Any] | None = None) -> CampaignResult:
+    """Execute the campaign's runs that are not yet recorded in ``out_dir``.
+
+    Parameters
+    ----------
+    campaign : Campaign
+    out_dir : path-like
+        Holds ``runs.jsonl`` (the journal), ``results.csv``, ``results.parquet`` (with
+        pyarrow), ``summary.json`` and ``summary.png``.
+    executor : LocalExecutor or RayExecutor, optional
+        Default: a local process pool on every core.
+    progress : bool
+        Progress bar on stderr.
+    retry_errors : bool
+        Run failed runs again instead of skipping them.
+    summarise : callable, optional
+        Extra summary entries from the records (merged into ``summary.json``).
+    plot : callable, optional
+        ``plot(records) -> matplotlib.figure.Figure`` for ``summary.png`` (default: histograms
+        of the numeric results).
+    """
+    from ._executors import LocalExecutor
+
+    out = pathlib.Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    ex = executor if executor is not None else LocalExecutor()
+    journal_path = out / JOURNAL
+    previous = {r["run_id"]: r for r in read_journal(journal_path)}
+    wanted = {r.run_id for r in campaign.runs}
+    done = {k for k, r in previous.items() if k in wanted and (r.get("status") == "ok" or not retry_errors)}
+    todo = [r for r in campaign.runs if r.run_id not in done]
+    bar = _Progress(len(todo), campaign.name, progress)
+    t0 = time.perf_counter()
+    journal = _Journal(journal_path)
+    try:
+        for rec in ex.map(campaign.function, todo, preload=campaign.preload):
+            journal.append(rec)
+            previous[rec["run_id"]] = rec
+            bar.update(rec.get("status") == "ok")
+    finally:
+        journal.close()
+    wall = time.perf_counter() - t0
+    records = [previous[r.run_id] for r in campaign.runs if r.run_id in previous]
+    summary = summarise_records(records)
+    summary.update({"campaign": campaign.name, "function": campaign.function, "n_runs": len(campaign.runs),
+                    "executor": ex.describe(), "this_call": {"executed": len(todo), "skipped": len(done),
+                                                             "wall_s": wall,
+                                                             "runs_per_s": len(todo) / wall if wall > 0 else None}})
+    if summarise is not None:
+        summary.update(summarise(records))
+    files = write_results(records, out, summary, plot)
+    return CampaignResult(records, summary, len(done), wall, files)
+
+
+def summarise_records(records: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
+    """Counts by status, error messages, and min/mean/max/sum of every numeric result column."""
+    status: dict[str, int] = {}
+    errors: dict[str, int] = {}
+    for r in records:
+        status[r.get("status", "?")] = status.get(r.get("status", "?"), 0) + 1
+        if r.get("error"):
+            key = str(r["error"]).split("\n")[0][:200]
+            errors[key] = errors.get(key, 0) + 1
+    cols: dict[str, Any] = {}
+    keys = sorted({k for r in records for k in r if k not in ("run_id", "seed", "status", "error")})
+    for k in keys:
+        vals = [r.get(k) for r in records]
+        num = [float(v) for v in vals if isinstance(v, (int, float)) and not isinstance(v, bool)]
+        if num and len(num) == sum(v is not None for v in vals):
+            a = np.asarray(num)
+            cols[k] = {"n": int(a.size), "min": float(a.min()), "mean": float(a.mean()),
+                       "max": float(a.max()), "sum": float(a.sum())}
+    return {"records": len(records), "status": status, "errors": errors, "columns": cols}
+
+
+def _columns(records: Sequence[Mapping[str, Any]]) -> list[str]:
+    first = ["run_id", "seed", "status", "error"]
+    rest = sorted({k for r in records for k in r} - set(first))
+    params = [k for k in rest if k.startswith("param.")]
+    return first + params + [k for k in rest if not k.startswith("param.")]
+
+
+def write_results(records: Sequence[Mapping[str, Any]], out: pathlib.Path, summary: Mapping[str, Any],
+                  plot: Callable | None = None) -> dict[str, str]:
+    """results.csv (+ .parquet), summary.json, summary.png, atomically."""
+    cols = _columns(records)
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=cols, lineterminator="\n")
+    w.writeheader()
+    for r in records:
+        w.writerow({k: r.get(k) for k in cols})
+    atomic_write_text(out / "results.csv", buf.getvalue())
+    files = {"journal": JOURNAL, "table": "results.csv", "summary": "summary.json"}
+    try:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+    except ImportError:
+        pass
+    else:
+        table = pa.table({k: [r.get(k) for r in records] for k in cols})
+        sink = pa.BufferOutputStream()
+        pq.write_table(table, sink)
+        atomic_write_bytes(out / "results.parquet", sink.getvalue().to_pybytes())
+        files["parquet"] = "results.parquet"
+    fig = plot(list(records)) if plot is not None else _default_plot(records)
+    if fig is not None:
+        png = io.BytesIO()
+        fig.savefig(png, format="png", dpi=100)
+        atomic_write_bytes(out / "summary.png", png.getvalue())
+        files["plot"] = "summary.png"
+    full = dict(summary)
+    full["files"] = files
+    atomic_write_text(out / "summary.json", json.dumps(full, indent=1, default=str) + "\n")
+    return files
+
+
+def _default_plot(records: Sequence[Mapping[str, Any]]):
+    from matplotlib.figure import Figure
+
+    summ = summarise_records(records)["columns"]
+    keys = [k for k in summ if not k.startswith("param.")][:6]
+    if not keys:
+        return None
+    fig = Figure(figsize=(4 * min(len(keys), 3), 3 * math.ceil(len(keys) / 3)))
+    for i, k in enumerate(keys):
+        ax = fig.add_subplot(math.ceil(len(keys) / 3), min(len(keys), 3), i + 1)
+        ax.hist([r[k] for r in records if isinstance(r.get(k), (int, float))], bins=30)
+        ax.set_title(k, fontsize=8)
+    fig.tight_layout()
+    return fig
