@@ -37,7 +37,7 @@ $(VENV)/.tools: $(VENV)/bin/python constraints.txt
 	touch $@
 
 $(VENV)/.installed: $(VENV)/.tools $(SOURCES)
-	$(PY) -m pip install -q -c constraints.txt --no-build-isolation ".[sim,test]"
+	$(PY) -m pip install -q -c constraints.txt --no-build-isolation ".[sim,test,distributed]"
 	# setuptools keeps deleted modules in its build folder and would ship them: start clean.
 	rm -rf plugins/skilltransfer_std/build
 	$(PY) -m pip install -q --no-build-isolation ./plugins/skilltransfer_std

@@ -64,7 +64,7 @@ def _tick_setup(backend):
         dirs = tips - f
         dirs /= np.linalg.norm(dirs, axis=2, keepdims=True)
         zones = ten_zones()
-        return ClearanceMonitor(zones), ClearanceMonitor(zones, backend="fcl"), tips, dirs
+        return ClearanceMonitor(zones), ClearanceMonitor(zones, backend="fcl_pairwise"), tips, dirs
     return setup
 
 

@@ -148,7 +148,7 @@ def _scalar(v: Any) -> Any:
 
 def execute_run(function: str, run_id: str, params: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """Run one campaign run in this process; never raises (failures become records)."""
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     rec: dict[str, Any] = {"run_id": run_id, "seed": int(seed)}
     rec.update({f"param.{k}": _scalar(v) for k, v in params.items()})
     try:
@@ -162,6 +162,7 @@ def execute_run(function: str, run_id: str, params: Mapping[str, Any], seed: int
         rec["status"] = "error"
         rec["error"] = f"{type(exc).__name__}: {exc}"[:500]
     rec["wall_s"] = time.perf_counter() - t0
+    rec["cpu_s"] = time.process_time() - c0  # this process's CPU time: load-independent cost
     return rec
 
 

@@ -161,6 +161,7 @@ def safety_run(params: dict[str, Any], seed: int) -> dict[str, Any]:
     from ..synthetic import ORGAN_ORIGIN, nominal_knot_primitives
 
     rng = np.random.default_rng(int(seed))
+    rate = float(params.get("rate_hz", RATE_HZ))  # controller rate (tests use a lower one)
     # -- organ pose
     T = np.eye(4)
     T[:3, :3] = _rot_z(float(params["organ_yaw_deg"]))
@@ -188,14 +189,14 @@ def safety_run(params: dict[str, Any], seed: int) -> dict[str, Any]:
         try:
             return plan_transition(start, goal, scene="four_arm", arm=arm, zones=zones,
                                    organ_position=tuple(organ_centre),
-                                   max_time_s=min(1.0, max(max_time_s, 0.1)), rate_hz=RATE_HZ,
+                                   max_time_s=min(1.0, max(max_time_s, 0.1)), rate_hz=rate,
                                    seed=int(seed) % (2**31 - 1))
         except SkillTransferError as exc:
             planner_refusals.append(f"{arm}: {exc}")
             raise
 
     try:
-        inst = instantiate_task(kb, {"organ": T}, rate_hz=RATE_HZ, planner=planner)
+        inst = instantiate_task(kb, {"organ": T}, rate_hz=rate, planner=planner)
     except SkillTransferError as exc:
         return _refusal("instantiate", f"{type(exc).__name__}: {exc}", **base)
     traj = inst.trajectory
@@ -236,7 +237,7 @@ def safety_run(params: dict[str, Any], seed: int) -> dict[str, Any]:
                                    name=rec.name)
     demo = Demonstration(new_arms, dict(traj.metadata))
     try:
-        ex = run_trajectory(demo, scene="four_arm", organ_position=tuple(organ_centre), rate_hz=RATE_HZ,
+        ex = run_trajectory(demo, scene="four_arm", organ_position=tuple(organ_centre), rate_hz=rate,
                             safety=True, force_limit_n=FORCE_LIMIT_N, zones=zones)
     except SkillTransferError as exc:
         return _refusal("execute", f"{type(exc).__name__}: {exc}", **base)

@@ -113,12 +113,26 @@ class SafetyFilter:
         Raises
         ------
         InvalidInputError
-            If no admissible point is found near ``tip``.
+            If no admissible point is found near ``tip``, or (with a trocar) the instrument's
+            shaft or jaws at the start lie inside a zone's margin.
         """
         p = check_array(tip, "tip", shape=(3,))
         q, zone, ok = self._project(p.copy())
         if not ok:
             raise InvalidInputError(f"tip {p.tolist()}: no admissible start near it (zone {zone!r})")
+        if self.trocar is not None:
+            # The filter can only hold an admissible state: a shaft that starts inside a zone's
+            # margin would be held there, so such a start is refused.
+            _, dirs, status = self.trocar.inverse_batch(q[None, :], strict=False)
+            if status[0] == int(TrocarStatus.ok):
+                body = self._monitor(q[None, :], dirs).zone[0]
+                bad = np.flatnonzero(body < self._monitor.margins - 1e-9)
+                if bad.size:
+                    k = int(bad[np.argmin(body[bad] - self._monitor.margins[bad])])
+                    raise InvalidInputError(
+                        f"arm {self.arm!r}: the instrument at its start {np.round(q, 4).tolist()} is inside the "
+                        f"margin of zone {self._names[k]!r} (clearance {body[k] * 1e3:.2f} mm < "
+                        f"{self._monitor.margins[k] * 1e3:.1f} mm); no admissible start")
         if zone is not None:
             self._log(t, "virtual_fixture", zone, p, q, "start projected out of the margin")
         self._last = q.copy()

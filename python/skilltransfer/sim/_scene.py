@@ -217,7 +217,7 @@ class SurgicalScene:
         elif z.shape == "box":
             kw = {"shapeType": p.GEOM_BOX, "halfExtents": list(z.size)}
         else:  # ellipsoid (tessellated, vertices on the surface) or a triangle mesh
-            mesh = z.mesh if z.is_mesh else ellipsoid_mesh(z.size, 4)
+            mesh = z.mesh if z.is_mesh else ellipsoid_mesh(z.size, 3)
             kw = {"shapeType": p.GEOM_MESH, "vertices": mesh.vertices.tolist(),
                   "indices": mesh.faces.ravel().astype(int).tolist()}
         col_kw = dict(kw)
@@ -227,8 +227,12 @@ class SurgicalScene:
             col_kw["flags"] = p.GEOM_FORCE_CONCAVE_TRIMESH  # exact triangles, not a convex hull
         col = p.createCollisionShape(physicsClientId=cid, **col_kw)
         vis = p.createVisualShape(rgbaColor=rgba, physicsClientId=cid, **kw)
-        return p.createMultiBody(0, col, vis, basePosition=list(z.center),
+        body = p.createMultiBody(0, col, vis, basePosition=list(z.center),
                                  baseOrientation=_quat_from_matrix(z.rotation), physicsClientId=cid)
+        if kw["shapeType"] == p.GEOM_MESH:
+            # Bullet pads triangle meshes with a ~1 mm collision margin; the monitor has none.
+            p.changeDynamics(body, -1, collisionMargin=0.0, physicsClientId=cid)
+        return body
 
     def _build_static(self) -> None:
         p, cid = self._p, self._cid

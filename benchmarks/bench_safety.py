@@ -1,0 +1,92 @@
+"""Per-tick clearance cost with triangle-mesh zones (python-fcl runtime path).
+
+* ``safety.mesh_clearance_tick``: one 150 Hz control tick = four instruments (shaft + jaw
+  capsules) against ten forbidden zones that are triangle meshes of 1,280 triangles each
+  (tessellated tissue ellipsoids, BVH models), plus the six instrument pairs, through
+  ``ClearanceMonitor`` with meshes (python-fcl, one broad-phase call per tick, exact distances
+  for the pairs within ``exact_within_m`` = 1 cm). Reference, timed in the same run: the same
+  queries pair by pair (``backend="fcl_pairwise"``: 80 capsule-mesh and 24 capsule-capsule
+  python-fcl distance calls per tick). Target: < 1 ms per tick (15 % of a 150 Hz tick).
+
+Two pose sets, each shaft through its trocar: ``safety.mesh_clearance_tick`` uses random tips
+in the tip box kept only when every instrument keeps every margin and touches no other one (the
+ticks of a safe operation: what the monitor sees while the filter does its job);
+``safety.mesh_clearance_tick_any_pose`` uses every random tip (as ``bench_sim.zone_check_tick``
+does), so many ticks have instruments inside zones, where the contact-depth queries are dearer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from benchmarks._harness import Benchmark
+
+TICKS = 40
+ARMS = ("left", "right", "assistant", "endoscope")
+
+#: (name, centre [m], semi-axes [m], margin [m]) of the ten mesh zones.
+MESH_TISSUE = (
+    ("organ", (0.0, 0.0, 0.04), (0.06, 0.05, 0.04), 0.002),
+    ("lung_left", (-0.16, 0.0, 0.06), (0.04, 0.07, 0.05), 0.003),
+    ("lung_right", (0.16, 0.0, 0.06), (0.04, 0.07, 0.05), 0.003),
+    ("vessel", (0.0, 0.075, 0.03), (0.07, 0.01, 0.01), 0.003),
+    ("flap", (0.0, 0.03, 0.11), (0.012, 0.012, 0.012), 0.003),
+    ("fat_pad_left", (-0.07, 0.06, 0.03), (0.02, 0.015, 0.01), 0.003),
+    ("fat_pad_right", (0.07, 0.06, 0.03), (0.02, 0.015, 0.01), 0.003),
+    ("nerve", (0.0, -0.07, 0.03), (0.05, 0.004, 0.004), 0.004),
+    ("pericardium", (0.0, 0.0, 0.02), (0.075, 0.065, 0.03), 0.002),
+    ("tumour", (0.03, -0.02, 0.10), (0.008, 0.008, 0.008), 0.003),
+)
+
+
+def mesh_zones():
+    from skilltransfer.sim import ForbiddenZone
+    from skilltransfer.sim._mesh import ellipsoid_mesh
+
+    return [ForbiddenZone(n, "mesh", c, (0, 0, 0), m, mesh=ellipsoid_mesh(e, 3)) for n, c, e, m in MESH_TISSUE]
+
+
+def _setup(safe_only: bool):
+    def setup():
+        from skilltransfer.sim import TROCAR_POINTS, WORKSPACE_BOX, ClearanceMonitor
+
+        rng = np.random.default_rng(7)
+        f = np.array([TROCAR_POINTS[a] for a in ARMS])
+        zones = mesh_zones()
+        broad, pairwise = ClearanceMonitor(zones), ClearanceMonitor(zones, backend="fcl_pairwise")
+        assert broad.backend == "fcl" and all(z.mesh.n_triangles == 1280 for z in zones)
+        tips, dirs = [], []
+        while len(tips) < TICKS:
+            t = rng.uniform(WORKSPACE_BOX[0], WORKSPACE_BOX[1], size=(4, 3))
+            d = t - f
+            d /= np.linalg.norm(d, axis=1, keepdims=True)
+            if safe_only:
+                c = broad(t, d)
+                if np.any(c.zone < broad.margins) or np.any(c.pair < 0):
+                    continue
+            tips.append(t)
+            dirs.append(d)
+        return broad, pairwise, np.array(tips), np.array(dirs)
+    return setup
+
+
+def _broad(arg):
+    mon, _, tips, dirs = arg
+    for i in range(TICKS):
+        mon(tips[i], dirs[i])
+
+
+def _pairwise(arg):
+    _, ref, tips, dirs = arg
+    for i in range(TICKS):
+        ref(tips[i], dirs[i])
+
+
+BENCHMARKS = [
+    Benchmark("safety.mesh_clearance_tick", _broad, reference=_pairwise, setup=_setup(True), work=TICKS,
+              unit="ticks", target="< 1 ms/tick (> 1e3 ticks/s)",
+              reference_name="python-fcl pair by pair"),
+    Benchmark("safety.mesh_clearance_tick_any_pose", _broad, reference=_pairwise, setup=_setup(False),
+              work=TICKS, unit="ticks", target="(no target: includes penetrating poses)",
+              reference_name="python-fcl pair by pair"),
+]

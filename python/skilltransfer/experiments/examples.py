@@ -1,0 +1,48 @@
+"""Small run functions: a template for writing your own, and what the campaign tests run.
+
+A run function takes ``(params: dict, seed: int)`` and returns a flat dict of numbers,
+strings or booleans; it must be importable by name (``"package.module:function"``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+__all__ = ["noisy_quadratic", "planned_transition"]
+
+
+def noisy_quadratic(params: dict[str, Any], seed: int) -> dict[str, Any]:
+    """``(x - 1)^2`` plus seeded noise; raises when ``params["fail"]`` is true (to show failures)."""
+    if params.get("fail"):
+        raise ValueError(f"asked to fail at x = {params['x']}")
+    rng = np.random.default_rng(seed)
+    x = float(params["x"])
+    return {"y": (x - 1.0) ** 2 + 0.01 * float(rng.normal()), "x_squared": x * x}
+
+
+def planned_transition(params: dict[str, Any], seed: int) -> dict[str, Any]:
+    """One OMPL transition around an obstacle (seeded): path length and a digest.
+
+    ``params["mesh"]`` makes the obstacle a 320-triangle icosphere (python-fcl validity checks)
+    instead of a sphere primitive (C++ fast path).
+
+    OMPL's seed applies to the first plan of a process only, so this result is reproducible
+    exactly when every run gets a fresh process, which both executors guarantee.
+    """
+    import hashlib
+
+    from ..sim import ForbiddenZone, default_zones, plan_transition
+    from ..sim._mesh import icosphere
+
+    r = float(params.get("radius_m", 0.015))
+    if params.get("mesh"):
+        obstacle = ForbiddenZone("obstacle", "mesh", (0.0, 0.0, 0.12), (0, 0, 0), 0.003, mesh=icosphere(r, 2))
+    else:
+        obstacle = ForbiddenZone("obstacle", "sphere", (0.0, 0.0, 0.12), (r, 0, 0), 0.003)
+    t, p = plan_transition((-0.04, 0.0, 0.12), (0.04, 0.0, 0.12), scene="two_arm", arm="left",
+                           zones=default_zones(extra=[obstacle]), seed=int(seed), max_time_s=2.0)
+    length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
+    return {"path_length_m": length, "n_samples": int(len(t)),
+            "digest": hashlib.sha1(np.round(p, 9).tobytes()).hexdigest()[:16]}

@@ -1,0 +1,103 @@
+"""Campaigns: sampling, journal and resume, failures, and identical results on both executors."""
+
+from __future__ import annotations
+
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from skilltransfer.errors import InvalidInputError
+from skilltransfer.experiments import (
+    Campaign, LocalExecutor, RayExecutor, RunSpec, grid, random_sample, read_journal, run_campaign,
+)
+from skilltransfer.pipelines.campaign_safety import FUNCTION as SAFETY, PRELOAD, SPACE, summarise_safety
+
+TOY = "skilltransfer.experiments.examples:noisy_quadratic"
+PLAN = "skilltransfer.experiments.examples:planned_transition"
+
+
+@pytest.fixture(scope="session")
+def ray_local():
+    """One local Ray instance (2 CPUs) for the whole session."""
+    ray = pytest.importorskip("ray")
+    if not ray.is_initialized():
+        ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def _strip(records):
+    """Results without the timing columns (those differ between any two executions)."""
+    return sorted(({k: v for k, v in r.items() if k not in ("wall_s", "cpu_s")} for r in records),
+                  key=lambda r: r["run_id"])
+
+
+def test_grid_and_random_sample_are_deterministic():
+    g = grid({"a": [1, 2], "b": ["x"]}, seeds=[0, 1, 2])
+    assert len(g) == 6 and len({r.run_id for r in g}) == 6
+    assert [r.run_id for r in g] == [r.run_id for r in grid({"a": [1, 2], "b": ["x"]}, seeds=[0, 1, 2])]
+    s10, s4 = random_sample(SPACE, 10, seed=3), random_sample(SPACE, 4, seed=3)
+    assert s10[:4] == s4  # a longer campaign extends a shorter one
+    assert all(-0.03 <= r.params["organ_dx_m"] <= 0.03 and 4 <= r.params["n_demos"] <= 10 for r in s10)
+    assert random_sample(SPACE, 4, seed=4)[0] != s4[0]
+    with pytest.raises(InvalidInputError, match="function"):
+        Campaign("x", "no_colon", g)
+
+
+def test_failures_are_recorded_results_written_and_reruns_skip_done_runs(tmp_path):
+    runs = grid({"x": [0.0, 1.0, 2.0], "fail": [False]}, seeds=[1, 2]) + [RunSpec("bad", {"x": 5.0, "fail": True}, 0)]
+    camp = Campaign("toy", TOY, runs)
+    res = run_campaign(camp, tmp_path, executor=LocalExecutor(2), progress=False)
+    assert res.summary["status"] == {"ok": 6, "error": 1}
+    bad = next(r for r in res.records if r["run_id"] == "bad")
+    assert bad["status"] == "error" and bad["error"] == "ValueError: asked to fail at x = 5.0"
+    ok = [r for r in res.records if r["status"] == "ok"]
+    rng = np.random.default_rng(2)
+    want = (2.0 - 1.0) ** 2 + 0.01 * rng.normal()  # noisy_quadratic at x = 2, seed 2, by hand
+    assert next(r for r in ok if r["param.x"] == 2.0 and r["seed"] == 2)["y"] == pytest.approx(want, abs=1e-15)
+    with open(tmp_path / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 7 and {"run_id", "status", "error", "param.x", "y", "wall_s"} <= set(rows[0])
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["errors"] == {"ValueError: asked to fail at x = 5.0": 1}
+    assert (tmp_path / "summary.png").read_bytes()[:4] == b"\x89PNG"
+    # Re-running skips everything recorded (the failure too, unless asked to retry it).
+    again = run_campaign(camp, tmp_path, executor=LocalExecutor(2), progress=False)
+    assert again.skipped == 7 and again.summary["this_call"]["executed"] == 0
+    assert len(read_journal(tmp_path / "runs.jsonl")) == 7
+    retry = run_campaign(camp, tmp_path, executor=LocalExecutor(1), progress=False, retry_errors=True)
+    assert retry.summary["this_call"]["executed"] == 1
+    # A torn last line (an interrupted append) is ignored and that run is done again.
+    journal = tmp_path / "runs.jsonl"
+    journal.write_text(journal.read_text() + '{"run_id": "torn", "sta')
+    assert len(read_journal(journal)) == 8
+
+
+def test_ompl_campaign_gives_identical_results_on_both_executors(tmp_path, ray_local):
+    runs = grid({"radius_m": [0.012, 0.016]}, seeds=[5])
+    camp = Campaign("plan", PLAN, runs, preload=("skilltransfer.sim._planning",))
+    local = run_campaign(camp, tmp_path / "local", executor=LocalExecutor(2), progress=False)
+    ray = run_campaign(camp, tmp_path / "ray", executor=RayExecutor(), progress=False)
+    assert local.summary["status"] == {"ok": 2} and ray.summary["executor"]["kind"] == "ray"
+    assert _strip(local.records) == _strip(ray.records)
+
+
+def test_safety_campaign_identical_on_both_executors_and_safe(tmp_path, ray_local):
+    # One run of the safety campaign (organ pose, demo subset, mesh zones, force pushes drawn as in
+    # the full campaign) at a 30 Hz controller rate to keep the test short.
+    runs = [RunSpec(r.run_id, {**r.params, "rate_hz": 30.0}, r.seed) for r in random_sample(SPACE, 2, seed=1)[1:]]
+    camp = Campaign("safety", SAFETY, runs, preload=PRELOAD)
+    local = run_campaign(camp, tmp_path / "local", executor=LocalExecutor(2), progress=False,
+                         summarise=summarise_safety)
+    ray = run_campaign(camp, tmp_path / "ray", executor=RayExecutor(), progress=False, summarise=summarise_safety)
+    assert _strip(local.records) == _strip(ray.records)
+    s = local.summary["safety"]
+    assert s["failed"] == 0 and s["every_run_safe_or_refused"]
+    assert s["zone_penetrations"] == 0 and s["instrument_collisions"] == 0 and s["force_exceedances"] == 0
+    for r in local.records:
+        assert r["n_mesh_zones"] >= 1
+        assert r["outcome"] == "executed" or r["refusal_reason"]
+        if r["outcome"] == "executed":
+            assert r["iv_force_refused"] > 0  # the force pushes were refused
