@@ -66,7 +66,7 @@ def _pool(seed: int):
 @functools.lru_cache(maxsize=1)
 def _template():
     from ..scaffolding._template import parse_template
-    from ..scaffolding.knot import KNOT_TEMPLATE, template_text
+    from .knot import KNOT_TEMPLATE, template_text
 
     return parse_template(template_text(), source_name=KNOT_TEMPLATE)
 

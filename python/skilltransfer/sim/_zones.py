@@ -27,8 +27,8 @@ from typing import Iterable, Literal, Sequence
 
 import numpy as np
 
-from .._core.trocar import ClearanceChecker, Zone, ZoneShape
-from .._validation import check_array, check_positive
+from .._core.geometry import ClearanceChecker, Zone, ZoneShape
+from ..validation import check_array, check_positive
 from ..errors import InvalidInputError
 from ._layout import INSTRUMENT, ORGAN_CENTER, InstrumentGeometry
 from ._mesh import TriangleMesh
