@@ -256,7 +256,8 @@ def safety_run(params: dict[str, Any], seed: int) -> dict[str, Any]:
            "preflight_min_instrument_clearance_m": float(worst),
            "planner_refusals": len(planner_refusals),
            "duration_s": float(traj.duration), "n_ticks": int(rep["n_ticks"])}
-    for kind in ("virtual_fixture", "fixture_hold", "force_refused", "trocar_limit", "shaft_blocked"):
+    for kind in ("virtual_fixture", "fixture_hold", "force_refused", "trocar_limit", "shaft_blocked",
+                 "instrument_hold"):
         out[f"iv_{kind}"] = int(rep["interventions"]["by_kind"].get(kind, 0))
     return out
 

@@ -28,12 +28,14 @@ from .._core.trocar import Trocar, TrocarStatus
 from .._validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
 from ._layout import INSTRUMENT, InstrumentGeometry
-from ._zones import ClearanceMonitor, ForbiddenZone
+from ._zones import ClearanceChecker, ClearanceMonitor, ForbiddenZone
 
 __all__ = ["Intervention", "SafetyFilter", "FilterResult", "filter_command_stream"]
 
+_PAIRS = ClearanceChecker([])  # instrument-instrument clearances only (closed form)
+
 #: Intervention kinds.
-KINDS = ("virtual_fixture", "fixture_hold", "force_refused", "trocar_limit", "shaft_blocked")
+KINDS = ("virtual_fixture", "fixture_hold", "force_refused", "trocar_limit", "shaft_blocked", "instrument_hold")
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,7 @@ class Intervention:
     kind : str
         One of ``virtual_fixture`` (penetrating component removed), ``fixture_hold`` (no
         admissible projection; tip held), ``force_refused``, ``trocar_limit``,
-        ``shaft_blocked``.
+        ``shaft_blocked``, ``instrument_hold`` (contact with another instrument; held).
     zone : str or None
         The zone involved (the nearest violated one), if any.
     commanded, applied : tuple of float
@@ -189,9 +191,15 @@ class SafetyFilter:
         d, _ = self._monitor.point_distance(p)
         return p, first, bool(np.all(d >= self._required - 1e-12))
 
-    def step(self, t: float, tip: np.ndarray, force: np.ndarray | None = None
-             ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Filter one command; returns (applied tip [m] (3,), applied force [N] (3,) or None)."""
+    def step(self, t: float, tip: np.ndarray, force: np.ndarray | None = None,
+             others: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Filter one command; returns (applied tip [m] (3,), applied force [N] (3,) or None).
+
+        ``others``: ``(tips (k, 3), shaft directions (k, 3))`` of the other instruments at this
+        tick; with a trocar, a motion that would bring this instrument's shaft or jaws into
+        contact with another instrument's shaft is held (``instrument_hold``; jaw-to-jaw contact
+        stays allowed, grippers hand thread over).
+        """
         if self._last is None:
             raise InvalidInputError("SafetyFilter.step: call reset(tip) before step")
         cmd = np.asarray(tip, dtype=float)
@@ -222,6 +230,16 @@ class SafetyFilter:
                 self._log(t, "shaft_blocked", self._names[int(bad[0])], cmd, hold,
                           f"instrument clearance {body[bad[0]]:.4g} m < margin")
                 return hold, f
+            if others is not None and len(others[0]):
+                g = self.geometry
+                tips = np.vstack([p[None, :], np.asarray(others[0], float)])
+                ds = np.vstack([dirs[:1], np.asarray(others[1], float)])
+                _, pair, _ = _PAIRS.instrument_clearance(tips, ds, g.shaft_length, g.shaft_radius,
+                                                          g.jaw_length, g.jaw_radius)
+                if float(pair[0, 1:].min()) < 0.0:
+                    self._log(t, "instrument_hold", None, cmd, hold,
+                              f"instrument contact {float(pair[0, 1:].min()):.4g} m with another instrument")
+                    return hold, f
         if zone is not None:
             self._log(t, "virtual_fixture", zone, cmd, p, "penetrating component removed")
         self._last = p.copy()
