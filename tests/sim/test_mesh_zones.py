@@ -280,3 +280,20 @@ def test_cli_sim_run_with_a_zone_file(tmp_path, capsys):
                  "--out", str(tmp_path / "o2")]) == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "nope.obj: mesh file not found" in err and "zone[0] 'x'" in err
+
+
+def test_filter_holds_a_motion_into_another_instrument():
+    from skilltransfer import ArmRecording, Demonstration
+    from skilltransfer.sim._execute import run_trajectory
+
+    t = np.arange(0, 1.0, 0.02)
+    still = np.tile([0.02, 0.0, 0.12], (t.size, 1))
+    sweep = np.column_stack([-0.03 + 0.08 * t, 0 * t, 0.12 + 0 * t])  # the left tip drives into the right
+    demo = Demonstration({"left": ArmRecording(time=t, position=sweep), "right": ArmRecording(time=t, position=still)},
+                         {"task": "t"})
+    free = run_trajectory(demo, scene="two_arm", safety=False)
+    assert free.report["collisions"]["instrument_contacts"] > 0
+    res = run_trajectory(demo, scene="two_arm")
+    assert res.report["collisions"]["instrument_contacts"] == 0
+    assert res.report["interventions"]["by_kind"].get("instrument_hold", 0) > 0
+    assert res.pair_clearance[:, 0, 1].min() >= 0.0
