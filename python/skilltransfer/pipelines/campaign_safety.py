@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from typing import Any
 
 import numpy as np
@@ -276,8 +277,10 @@ def summarise_safety(records: list[dict]) -> dict[str, Any]:
     executed = [r for r in ok if r.get("outcome") == "executed"]
     causes: dict[str, int] = {}
     for r in refused:
-        reason = str(r.get("refusal_reason") or "")
-        key = f"{r.get('refusal_stage')}: " + (reason.split(" at t =")[0].split("(")[0].strip()[:120])
+        # Group by the reason's words: positions, numbers and zone indices vary from run to run.
+        reason = re.sub(r"\[[^\]]*\]|\([^)]*\)|-?\d+(\.\d+)?", "#", str(r.get("refusal_reason") or ""))
+        reason = re.sub(r"'(left|right|assistant|endoscope)'", "ARM", reason)
+        key = f"{r.get('refusal_stage')}: " + re.sub(r"'extra#_\w+'", "an extra zone", reason).strip()[:140]
         causes[key] = causes.get(key, 0) + 1
     tot = lambda k: int(sum(int(r.get(k) or 0) for r in ok))  # noqa: E731
     failed = [r for r in records if r.get("status") != "ok"]
