@@ -70,16 +70,16 @@ def _setup(safe_only: bool):
     return setup
 
 
-def _broad(arg):
-    mon, _, tips, dirs = arg
-    for i in range(TICKS):
-        mon(tips[i], dirs[i])
+def _over_ticks(which: int):
+    """Run monitor ``which`` (0: broad phase, 1: pair by pair) over the prepared ticks."""
+    def run(arg):
+        mon, tips, dirs = arg[which], arg[2], arg[3]
+        for i in range(TICKS):
+            mon(tips[i], dirs[i])
+    return run
 
 
-def _pairwise(arg):
-    _, ref, tips, dirs = arg
-    for i in range(TICKS):
-        ref(tips[i], dirs[i])
+_broad, _pairwise = _over_ticks(0), _over_ticks(1)
 
 
 BENCHMARKS = [
