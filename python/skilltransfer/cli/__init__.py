@@ -23,7 +23,7 @@ from ..errors import SkillTransferError
 __all__ = ["main", "build_parser"]
 
 _COMMAND_MODULES = ("_plugins", "_info", "_demo", "_fluid", "_reproduce", "_learn", "_instantiate", "_sim",
-                    "_evaluate", "_hexa", "_recognize", "_guidance", "_promp")
+                    "_evaluate", "_hexa", "_recognize", "_guidance", "_promp", "_campaign")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -50,6 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     r.add_argument("--max-interventions", type=int, default=0, metavar="N",
                    help="report a failure when the safety filter intervenes more often than this "
                         "(default 0: any intervention means the trajectory was not followed as planned)")
+    r.add_argument("--zones", type=pathlib.Path, default=None, metavar="FILE",
+                   help="zone file (TOML; primitives and OBJ/STL meshes) instead of the scene's built-in zones")
     r.set_defaults(func=run)
 
 
@@ -118,12 +120,17 @@ def run(args: argparse.Namespace) -> int:
         organ, source = organ_position_from_frames(demo)
         if organ is None:
             organ, source = tuple(ORGAN_CENTER), f"scene default ({source})"
+    zones = None
+    if args.zones is not None:
+        from ..sim import load_zone_file
+
+        zones = load_zone_file(args.zones, organ_position=tuple(organ)).zones
     print(f"sim: executing {args.traj} ({', '.join(demo.arm_names)}, {demo.duration:.2f} s) "
           f"in {args.scene} at {args.rate:g} Hz; organ centre {np.round(organ, 4).tolist()} m from {source}",
           file=sys.stderr)
     rep = execute_trajectory(demo, scene=args.scene, organ_position=organ,
                              rate_hz=args.rate, out_dir=args.out, safety=not args.no_safety,
-                             force_limit_n=args.force_limit, progress=True)
+                             force_limit_n=args.force_limit, progress=True, zones=zones)
     reasons = verdict(rep, max_err, args.max_interventions)
     summary = {
         "out": str(args.out), "organ_position": list(organ), "organ_position_from": source,

@@ -8,7 +8,8 @@ trocars in a ribcage-like mock-up (see :mod:`skilltransfer.sim._layout`).
 The kinematics (``Trocar``, ``PsmArm``) live in :mod:`skilltransfer.kinematics` and are
 re-exported here for scene code; the clearance fast path (``ClearanceChecker``) is C++
 (``skilltransfer._core.geometry``); the scene (pybullet), planning (OMPL) and FCL checks
-are imported lazily so that ``import skilltransfer.sim`` stays cheap.
+(mesh zones, :func:`load_zone_file`) are imported lazily so that ``import skilltransfer.sim``
+stays cheap.
 
 Examples
 --------
@@ -46,6 +47,11 @@ _LAZY = {
     "ForbiddenZone": "_zones",
     "default_zones": "_zones",
     "ClearanceMonitor": "_zones",
+    "TriangleMesh": "_mesh",
+    "load_mesh": "_mesh",
+    "ZoneFile": "_zonefile",
+    "load_zone_file": "_zonefile",
+    "builtin_zone_file": "_zonefile",
     "instrument_capsules": "_zones",
     "SafetyFilter": "_fixture",
     "Intervention": "_fixture",

@@ -28,12 +28,14 @@ from ..kinematics import Trocar, TrocarStatus
 from ..validation import check_array, check_points, check_positive, check_time
 from ..errors import InvalidInputError
 from ._layout import INSTRUMENT, InstrumentGeometry
-from ._zones import ClearanceMonitor, ForbiddenZone
+from ._zones import ClearanceChecker, ClearanceMonitor, ForbiddenZone
 
 __all__ = ["Intervention", "SafetyFilter", "FilterResult", "filter_command_stream"]
 
+_PAIRS = ClearanceChecker([])  # instrument-instrument clearances only (closed form)
+
 #: Intervention kinds.
-KINDS = ("virtual_fixture", "fixture_hold", "force_refused", "trocar_limit", "shaft_blocked")
+KINDS = ("virtual_fixture", "fixture_hold", "force_refused", "trocar_limit", "shaft_blocked", "instrument_hold")
 
 
 @dataclass(frozen=True)
@@ -48,7 +50,7 @@ class Intervention:
     kind : str
         One of ``virtual_fixture`` (penetrating component removed), ``fixture_hold`` (no
         admissible projection; tip held), ``force_refused``, ``trocar_limit``,
-        ``shaft_blocked``.
+        ``shaft_blocked``, ``instrument_hold`` (contact with another instrument; held).
     zone : str or None
         The zone involved (the nearest violated one), if any.
     commanded, applied : tuple of float
@@ -113,12 +115,26 @@ class SafetyFilter:
         Raises
         ------
         InvalidInputError
-            If no admissible point is found near ``tip``.
+            If no admissible point is found near ``tip``, or (with a trocar) the instrument's
+            shaft or jaws at the start lie inside a zone's margin.
         """
         p = check_array(tip, "tip", shape=(3,))
         q, zone, ok = self._project(p.copy())
         if not ok:
             raise InvalidInputError(f"tip {p.tolist()}: no admissible start near it (zone {zone!r})")
+        if self.trocar is not None:
+            # The filter can only hold an admissible state: a shaft that starts inside a zone's
+            # margin would be held there, so such a start is refused.
+            _, dirs, status = self.trocar.inverse_batch(q[None, :], strict=False)
+            if status[0] == int(TrocarStatus.ok):
+                body = self._monitor(q[None, :], dirs).zone[0]
+                bad = np.flatnonzero(body < self._monitor.margins - 1e-9)
+                if bad.size:
+                    k = int(bad[np.argmin(body[bad] - self._monitor.margins[bad])])
+                    raise InvalidInputError(
+                        f"arm {self.arm!r}: the instrument at its start {np.round(q, 4).tolist()} is inside the "
+                        f"margin of zone {self._names[k]!r} (clearance {body[k] * 1e3:.2f} mm < "
+                        f"{self._monitor.margins[k] * 1e3:.1f} mm); no admissible start")
         if zone is not None:
             self._log(t, "virtual_fixture", zone, p, q, "start projected out of the margin")
         self._last = q.copy()
@@ -175,9 +191,15 @@ class SafetyFilter:
         d, _ = self._monitor.point_distance(p)
         return p, first, bool(np.all(d >= self._required - 1e-12))
 
-    def step(self, t: float, tip: np.ndarray, force: np.ndarray | None = None
-             ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Filter one command; returns (applied tip [m] (3,), applied force [N] (3,) or None)."""
+    def step(self, t: float, tip: np.ndarray, force: np.ndarray | None = None,
+             others: tuple[np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+        """Filter one command; returns (applied tip [m] (3,), applied force [N] (3,) or None).
+
+        ``others``: ``(tips (k, 3), shaft directions (k, 3))`` of the other instruments at this
+        tick; with a trocar, a motion that would bring this instrument's shaft or jaws into
+        contact with another instrument's shaft is held (``instrument_hold``; jaw-to-jaw contact
+        stays allowed, grippers hand thread over).
+        """
         if self._last is None:
             raise InvalidInputError("SafetyFilter.step: call reset(tip) before step")
         cmd = np.asarray(tip, dtype=float)
@@ -208,6 +230,16 @@ class SafetyFilter:
                 self._log(t, "shaft_blocked", self._names[int(bad[0])], cmd, hold,
                           f"instrument clearance {body[bad[0]]:.4g} m < margin")
                 return hold, f
+            if others is not None and len(others[0]):
+                g = self.geometry
+                tips = np.vstack([p[None, :], np.asarray(others[0], float)])
+                ds = np.vstack([dirs[:1], np.asarray(others[1], float)])
+                _, pair, _ = _PAIRS.instrument_clearance(tips, ds, g.shaft_length, g.shaft_radius,
+                                                          g.jaw_length, g.jaw_radius)
+                if float(pair[0, 1:].min()) < 0.0:
+                    self._log(t, "instrument_hold", None, cmd, hold,
+                              f"instrument contact {float(pair[0, 1:].min()):.4g} m with another instrument")
+                    return hold, f
         if zone is not None:
             self._log(t, "virtual_fixture", zone, cmd, p, "penetrating component removed")
         self._last = p.copy()
