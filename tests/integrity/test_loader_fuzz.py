@@ -75,7 +75,7 @@ def seeds():
         pathlib.Path(report).write_text(json.dumps(summary, indent=1) + "\n")
 
 
-def _run(loader: str, fn, path: pathlib.Path) -> None:
+def check_only_clean_errors(loader: str, fn, path: pathlib.Path) -> None:
     COUNTS[loader]["cases"] += 1
     try:
         fn(path)
@@ -119,7 +119,7 @@ def test_fuzz_npz(seeds, data):
         else mut.Blob(mut._apply_bytes(seeds.npz, data.draw(mut.byte_ops)))
     path = seeds.dir / "fuzz.npz"
     path.write_bytes(blob)
-    _run("npz", load_demonstration, path)
+    check_only_clean_errors("npz", load_demonstration, path)
 
 
 @PROFILE
@@ -129,7 +129,7 @@ def test_fuzz_csv(seeds, data):
 
     path = seeds.dir / "fuzz.csv"
     path.write_bytes(data.draw(mut.mutated_csv(seeds.csv)))
-    _run("csv", load_demonstration, path)
+    check_only_clean_errors("csv", load_demonstration, path)
 
 
 @PROFILE
@@ -141,7 +141,7 @@ def test_fuzz_jigsaws(seeds, data):
     for key in data.draw(st.lists(st.sampled_from(sorted(files)), min_size=1, max_size=3, unique=True)):
         files[key] = data.draw(mut.mutated_text(seeds.jigsaws_seeds[key]))
     kin = _seeds.write_jigsaws(seeds.dir / "jigfuzz", files)
-    _run("jigsaws", load_demonstration, kin)
+    check_only_clean_errors("jigsaws", load_demonstration, kin)
 
 
 @PROFILE
@@ -151,7 +151,7 @@ def test_fuzz_template(seeds, data):
 
     path = seeds.dir / "fuzz.toml"
     path.write_bytes(data.draw(mut.mutated_toml(data.draw(st.sampled_from(seeds.templates)))))
-    _run("template", load_template, path)
+    check_only_clean_errors("template", load_template, path)
 
 
 @PROFILE
@@ -163,7 +163,7 @@ def test_fuzz_knowledge_base_json(seeds, data):
     d.mkdir(exist_ok=True)
     (d / seeds.kb_doc["npz"]).write_bytes(seeds.kb_npz)
     (d / "kb.json").write_bytes(data.draw(mut.mutated_json_bytes(seeds.kb_doc_seed)))
-    _run("kb_json", KnowledgeBase.load, d / "kb.json")
+    check_only_clean_errors("kb_json", KnowledgeBase.load, d / "kb.json")
 
 
 @PROFILE
@@ -177,4 +177,4 @@ def test_fuzz_knowledge_base_arrays(seeds, data):
     (d / seeds.kb_doc["npz"]).write_bytes(blob)
     doc = dict(seeds.kb_doc, npz_sha256=hashlib.sha256(blob).hexdigest())
     (d / "kb.json").write_text(json.dumps(doc))
-    _run("kb_npz", KnowledgeBase.load, d / "kb.json")
+    check_only_clean_errors("kb_npz", KnowledgeBase.load, d / "kb.json")

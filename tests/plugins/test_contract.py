@@ -87,10 +87,10 @@ def test_every_kind_has_a_contract_and_plugins():
 
 
 @pytest.mark.parametrize(
-    "kind, name, source, check",
+    "kind, name, source, check_contract",
     [(k, n, s, c) for k, n, s in CASES for c in CONTRACTS.get(k, [])],
     ids=lambda v: v.__name__ if callable(v) else str(v),
 )
-def test_contract(kind, name, source, check):
+def test_contract(kind, name, source, check_contract):
     cls = load(kind, name, source)
-    check(cls, name)
+    check_contract(cls, name)  # asserts the kind's documented contract
