@@ -110,7 +110,7 @@ BENCHMARKS = [
     Benchmark("guidance.windowed_forward", _windowed, reference=_hmmlearn, setup=_window_setup,
               work=N_WINDOWS * N_TASKS * N_PRIMS, unit="window-models", target="ratio >= 20",
               reference_name="hmmlearn score"),
-    Benchmark("guidance.tick_20k", lambda arg: tick_percentiles(), work=20_000, unit="ticks",
+    Benchmark("guidance.tick_20k", lambda: tick_percentiles(), work=20_000, unit="ticks",
               target="p99 < 100 us (see __main__)"),
 ]
 
