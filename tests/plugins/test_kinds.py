@@ -104,3 +104,27 @@ def test_guidance_batch_force_is_derived_from_tick():
     np.testing.assert_allclose(f, [[-0.5, 0, 0], [-1.0, 0, 0]], atol=1e-15)
     with pytest.raises(AttributeError, match="immutable"):
         SetpointSet([[0.0, 0, 0]]).positions = np.zeros((1, 3))
+
+
+def test_old_instantiate_signature_is_reported_broken_at_load(tmp_path, monkeypatch):
+    """A tasklet written against 0.1 (no conditions=/reference= keywords) is listed as broken by
+    the registry, not discovered only when a template uses it."""
+    import importlib.metadata as md
+
+    class FakeDist:
+        metadata = {"Name": "old-style"}
+        entry_points = [md.EntryPoint("old", "tests_old_tasklet:Old", "skilltransfer.tasklets")]
+
+    (tmp_path / "tests_old_tasklet.py").write_text(
+        "from skilltransfer.plugins import Tasklet\n"
+        "class Old(Tasklet):\n"
+        "    name = 'old'\n"
+        "    def extract_features(self, primitive, reference=None):\n"
+        "        return {}\n"
+        "    def instantiate(self, features, T_world_task, rate_hz):\n"
+        "        raise NotImplementedError\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(md, "distributions", lambda: [FakeDist()])
+    ok, failed = Registry().load_all("tasklets")
+    assert not ok and failed[0].name == "old"
+    assert "conditions=None, reference=None" in failed[0].error

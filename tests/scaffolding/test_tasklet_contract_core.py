@@ -72,7 +72,7 @@ class NeedsReference(Linear):
 
 
 TYPES = {"t_buggy_extract": BuggyExtract, "t_buggy_instantiate": BuggyInstantiate, "t_late_clock": LateClock,
-         "t_outlier": LongestIsOutlier, "t_with_none": WithNone, "t_old_signature": OldSignature,
+         "t_outlier": LongestIsOutlier, "t_with_none": WithNone,
          "t_needs_reference": NeedsReference, "t_merge_refuses": MergeRefuses}
 
 
@@ -185,9 +185,12 @@ def test_conditions_reach_the_tasklets_that_declare_them(kb):
 
 
 def test_the_contract_is_checked_before_a_plugin_is_used(kb):
+    # The registry refuses a class with the old instantiate() signature when it is registered
+    # (entry-point plugins: when loaded, tests/plugins/test_kinds.py), before any template uses it.
     with pytest.raises(PluginError, match=r"instantiate\(\) must accept the keyword arguments conditions=None, "
                                           r"reference=None"):
-        learn_task(template("t_old_signature"), [])
+        get_registry().register("tasklets", "t_old_signature", OldSignature)
+    assert "t_old_signature" not in get_registry().names("tasklets")
     with pytest.raises(InvalidInputError, match="tasklet 'pull_needle': type 't_needs_reference' follows another "
                                                 "arm's primitive"):
         learn_task(template("t_needs_reference"), [])

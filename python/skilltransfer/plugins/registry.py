@@ -17,6 +17,24 @@ def missing_methods(cls: type) -> list[str]:
     return sorted(getattr(cls, "__abstractmethods__", ()) or ())
 
 
+def class_problem(base: type, cls: type) -> str | None:
+    """What ``cls`` gets wrong about ``base``'s contract, or None.
+
+    Abstract methods left unimplemented, then whatever the base class's own
+    ``check_plugin_class`` classmethod (where it defines one, e.g. the Tasklet's keyword
+    arguments of ``instantiate``) refuses. The base's check is used, not an override of it.
+    """
+    if missing := missing_methods(cls):
+        return f"does not implement {', '.join(missing)} of {base.__name__}"
+    check = vars(base).get("check_plugin_class")
+    if isinstance(check, classmethod):
+        try:
+            check.__func__(cls)
+        except PluginError as exc:
+            return str(exc)
+    return None
+
+
 @dataclass(frozen=True)
 class PluginFailure:
     """A plugin that could not be loaded."""
@@ -78,9 +96,8 @@ class Registry:
         base = KINDS[kind][1]
         if not (isinstance(cls, type) and issubclass(cls, base)):
             raise PluginError(f"{kind} plugin {name!r} must subclass {base.__name__}")
-        if missing := missing_methods(cls):
-            raise PluginError(f"{kind} plugin {name!r} ({cls.__qualname__}) does not implement "
-                              f"{', '.join(missing)} of {base.__name__}")
+        if problem := class_problem(base, cls):
+            raise PluginError(f"{kind} plugin {name!r} ({cls.__qualname__}) {problem}")
         if name in self.names(kind):
             raise PluginError(f"{kind} plugin {name!r} is already registered")
         self._extra[kind][name] = cls
@@ -127,9 +144,8 @@ class Registry:
             msg = f"{ep.value} is not a subclass of {base.__name__}"
             self._failures[key] = PluginFailure(kind, name, dist, msg)
             raise PluginError(f"{kind} plugin {name!r} from {dist}: {msg}")
-        if missing := missing_methods(cls):
-            msg = (f"{ep.value} is incomplete: does not implement {', '.join(missing)} of "
-                   f"{base.__name__}")
+        if problem := class_problem(base, cls):
+            msg = f"{ep.value} is incomplete: {problem}"
             self._failures[key] = PluginFailure(kind, name, dist, msg)
             raise PluginError(f"{kind} plugin {name!r} from {dist}: {msg}")
         self._loaded[key] = cls

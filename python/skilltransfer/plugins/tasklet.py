@@ -286,6 +286,11 @@ class Tasklet(ABC):
     #: ``InstantiatedTask.generator_info``. ``None``: nothing to report.
     last_info: dict[str, Any] | None = None
 
+    @classmethod
+    def check_plugin_class(cls) -> None:
+        """Checks the registry runs when it loads a tasklet class (see :func:`check_tasklet_class`)."""
+        check_tasklet_class(cls)
+
     def generator_label(self) -> str:
         """The generator this instance uses, as the knowledge base records it.
 
