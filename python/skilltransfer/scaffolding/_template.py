@@ -562,7 +562,7 @@ def parse_template(text: str, *, source_name: str = "", tasklet_types: Sequence[
             cls = reg.get("tasklets", s.type)
         except PluginError:
             continue  # known by name (tests may pass tasklet_types); loading is reported later
-        if getattr(cls, "needs_reference", False) and not s.follows:
+        if cls.needs_reference and not s.follows:  # declared on Tasklet (the registry checked the base)
             raise TemplateError(W(f"tasklet {s.id!r}: type {s.type!r} follows another arm's primitive; "
                                   "set follows = \"<tasklet id>\""))
     return tpl
