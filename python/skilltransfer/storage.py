@@ -36,7 +36,6 @@ import json
 import math
 import os
 import pathlib
-import zipfile
 from collections.abc import Mapping
 from typing import Any
 
@@ -176,6 +175,15 @@ def _is_content_name(name: str, stem: str) -> bool:
     return len(mid) == 16 and all(c in "0123456789abcdef" for c in mid)
 
 
+def _read_bytes(path: pathlib.Path, missing: str) -> bytes:
+    try:
+        return path.read_bytes()
+    except FileNotFoundError:
+        raise DataFormatError(f"{path}: {missing}") from None
+    except OSError as exc:
+        raise DataFormatError(f"{path}: cannot read ({exc.strerror or exc})") from None
+
+
 def load_model(path: str | os.PathLike[str], format_name: str, max_version: int) -> tuple[Any, int]:
     """Read a model written by :func:`save_model`: ``(document, version)``.
 
@@ -186,12 +194,7 @@ def load_model(path: str | os.PathLike[str], format_name: str, max_version: int)
         ``max_version``, missing or corrupt arrays, or a checksum that does not match.
     """
     jpath, _ = model_paths(path)
-    try:
-        raw = jpath.read_bytes()
-    except FileNotFoundError:
-        raise DataFormatError(f"{jpath}: no such file") from None
-    except OSError as exc:
-        raise DataFormatError(f"{jpath}: cannot read ({exc.strerror or exc})") from None
+    raw = _read_bytes(jpath, "no such file")
     try:
         head = json.loads(raw.decode("utf-8"))
     except (UnicodeDecodeError, json.JSONDecodeError) as exc:
@@ -212,20 +215,13 @@ def load_model(path: str | os.PathLike[str], format_name: str, max_version: int)
     if not isinstance(digest, str):
         raise DataFormatError(f"{jpath}: field 'npz_sha256' missing")
     npath = jpath.with_name(npz)
-    try:
-        blob = npath.read_bytes()
-    except FileNotFoundError:
-        raise DataFormatError(f"{npath}: array file of {jpath.name} is missing") from None
-    except OSError as exc:
-        raise DataFormatError(f"{npath}: cannot read ({exc.strerror or exc})") from None
+    blob = _read_bytes(npath, f"array file of {jpath.name} is missing")
     if hashlib.sha256(blob).hexdigest() != digest:
         raise DataFormatError(f"{npath}: does not match {jpath.name} (checksum differs: truncated or corrupt)")
     try:
         with np.load(io.BytesIO(blob), allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (zipfile.BadZipFile, ValueError, OSError, EOFError, KeyError) as exc:
-        raise DataFormatError(f"{npath}: unreadable arrays ({type(exc).__name__}: {exc})") from None
-    except Exception as exc:  # zlib.error and friends from a corrupt member
+    except Exception as exc:  # BadZipFile, ValueError, zlib.error, ... from a corrupt member
         raise DataFormatError(f"{npath}: unreadable arrays ({type(exc).__name__}: {exc})") from None
     odd = sorted(k for k, v in arrays.items() if not isinstance(v, np.ndarray))
     if odd:  # a zip member without the .npy suffix comes back as raw bytes

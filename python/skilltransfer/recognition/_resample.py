@@ -9,8 +9,8 @@ removes the speed of the demonstration from the encoded data.
 
 Two implementations of the same algorithm: :func:`resample_equidistant` for a whole recording
 (offline, before encoding) and :class:`OnlineResampler` fed one sample at a time (the live
-stream). They share the intersection formula only, so a test comparing them checks the
-bookkeeping of the online state, not a function against itself.
+stream). They share the intersection formula only (:func:`_exit_parameter_f`), so a test
+comparing them checks the bookkeeping of the online state, not a function against itself.
 """
 
 from __future__ import annotations
@@ -27,23 +27,11 @@ __all__ = ["resample_equidistant", "resample_to_count", "OnlineResampler"]
 
 def _exit_parameter(c: np.ndarray, a: np.ndarray, b: np.ndarray, r2: float) -> float:
     """Largest s in [0, 1] with |a + s (b - a) - c| = R, or -1 if the segment does not leave the
-    sphere (ray-sphere intersection: s^2 |d|^2 + 2 s d.(a - c) + |a - c|^2 - R^2 = 0)."""
-    d0 = b[0] - a[0]
-    d1 = b[1] - a[1]
-    d2 = b[2] - a[2]
-    f0 = a[0] - c[0]
-    f1 = a[1] - c[1]
-    f2 = a[2] - c[2]
-    qa = d0 * d0 + d1 * d1 + d2 * d2
-    if qa <= 0.0:
-        return -1.0
-    qb = d0 * f0 + d1 * f1 + d2 * f2  # half of the linear coefficient
-    qc = f0 * f0 + f1 * f1 + f2 * f2 - r2
-    disc = qb * qb - qa * qc
-    if disc < 0.0:
-        return -1.0
-    s = (-qb + math.sqrt(disc)) / qa
-    return s if 0.0 <= s <= 1.0 else -1.0
+    sphere (ray-sphere intersection: s^2 |d|^2 + 2 s d.(a - c) + |a - c|^2 - R^2 = 0).
+
+    The formula lives once, in :func:`_exit_parameter_f`; both paths evaluate it in IEEE double,
+    so offline and online resampling agree bit for bit."""
+    return _exit_parameter_f(c[0], c[1], c[2], a[0], a[1], a[2], b[0], b[1], b[2], r2)
 
 
 def resample_equidistant(points: np.ndarray, radius_m: float, *, include_first: bool = True
@@ -133,7 +121,7 @@ def _exit_parameter_f(c0: float, c1: float, c2: float, a0: float, a1: float, a2:
     qa = d0 * d0 + d1 * d1 + d2 * d2
     if qa <= 0.0:
         return -1.0
-    qb = d0 * f0 + d1 * f1 + d2 * f2
+    qb = d0 * f0 + d1 * f1 + d2 * f2  # half of the linear coefficient
     qc = f0 * f0 + f1 * f1 + f2 * f2 - r2
     disc = qb * qb - qa * qc
     if disc < 0.0:
