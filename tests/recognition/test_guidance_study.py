@@ -27,3 +27,23 @@ def test_small_study_writes_report_and_plots(tmp_path):
 def test_study_cli_rejects_a_single_user(tmp_path, capsys):
     assert main(["guidance", "study", "--out", str(tmp_path), "--users", "1"]) == 2
     assert "--users" in capsys.readouterr().err
+
+
+def test_guidance_follows_every_primitive_of_a_tremulous_operator():
+    # user3's tremor splits the 4th needle-passing movement into an accepted run that stops at
+    # 73 % of the primitive and twitch-sized remainders. Guidance must still move on to the 5th
+    # primitive (and release at the end), not hold the arm on the 4th while it performs the 5th.
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS
+    from skilltransfer.pipelines._operators import make_operators, perform
+    from skilltransfer.pipelines.guidance_study import DEFAULT_LAW_PARAMS, SEGMENTATION, build_library
+    from skilltransfer.plugins import get_registry
+    from skilltransfer.recognition import TaskRecognizer
+
+    lib = build_library(tasks=("needle_passing",))
+    op = make_operators(8, 7)[2]
+    law = get_registry().create("guidance", "proportional", **DEFAULT_LAW_PARAMS["proportional"])
+    run = perform(STUDY_TASKS["needle_passing"], op, TaskRecognizer(lib, law, **SEGMENTATION))
+    guided = [e for e in run["events"] if e.new.value == "guidance"]
+    assert [e.primitive for e in guided] == [1, 2, 3, 4]
+    released = [e for e in run["events"] if "released" in e.reason]
+    assert released and released[0].t_s <= run["t_end"] + 0.3

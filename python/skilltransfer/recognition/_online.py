@@ -304,25 +304,24 @@ class TaskRecognizer:
             if start is not None:
                 self._buf[arm].extend(self._res[arm].push(start))
             return
+        if self.state is RecognitionState.GUIDANCE:
+            # Under guidance the end of a primitive is a matter of position, not of movement
+            # classification: the arm has come to rest near the end of its setpoints. Any end
+            # of a run counts, accepted or not: physiological tremor makes the speed dip below
+            # the threshold mid-movement, which splits one primitive into an accepted run that
+            # stops short and twitch-sized remainders; if only accepted runs could finish a
+            # primitive, guidance would stay on it and pull the arm back while it performs the
+            # next one.
+            self._guided_end(arm)
+            return
         if not ev.accepted:
             # "to ignore very small or very short movements" (Section II-A): a twitch changes
-            # nothing, in any state.
+            # nothing while searching or identifying.
             return
         pts = np.asarray(self._buf[arm]) if self._buf[arm] else None
         if self._res[arm].last_point is not None and len(self._buf[arm]) >= 2:
             pts = np.asarray(self._buf[arm])
         if pts is None or len(pts) < 2:
-            return
-        if self.state is RecognitionState.GUIDANCE:
-            task = self.library[self.task]
-            p = task.primitives[self.primitive]
-            if p.arm == arm and self._progress >= self.end_progress:
-                if self.primitive + 1 < len(task.primitives):
-                    self._change(RecognitionState.GUIDANCE, f"primitive {self.primitive} done",
-                                 task.name, self.primitive + 1)
-                    self._progress = 0.0
-                else:
-                    self._change(RecognitionState.SEARCH, f"task {task.name!r} completed: guidance released")
             return
         clustered = [t for t in self.library if t.structure == "clustered"]
         if clustered:
@@ -334,6 +333,19 @@ class TaskRecognizer:
                       else f"a {arm} movement came before the expected {nxt.arm} primitive")
             self._change(RecognitionState.SEARCH, reason)
         self._search(arm, pts)
+
+    def _guided_end(self, arm: str) -> None:
+        """A run of ``arm`` ended under guidance: advance past a finished primitive."""
+        task = self.library[self.task]
+        p = task.primitives[self.primitive]
+        if p.arm != arm or self._progress < self.end_progress:
+            return
+        if self.primitive + 1 < len(task.primitives):
+            self._change(RecognitionState.GUIDANCE, f"primitive {self.primitive} done",
+                         task.name, self.primitive + 1)
+            self._progress = 0.0
+        else:
+            self._change(RecognitionState.SEARCH, f"task {task.name!r} completed: guidance released")
 
     def _search(self, arm: str, pts: np.ndarray) -> None:
         scores = score_segment(self.library, arm, pts, first_only=True)
