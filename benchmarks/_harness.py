@@ -62,14 +62,23 @@ class Result:
             "name": self.name, "median_s": self.median_s, "times_s": self.times_s,
             "reference": self.reference_name, "reference_median_s": self.ref_median_s,
             "ratio": self.ratio, "rate_per_s": self.work / self.median_s, "unit": self.unit,
-            "target": self.target,
+            "target": self.target, "extra": self.extra,
         }
 
 
-def _time_once(fn: Callable[..., Any], arg: Any) -> float:
+def _time_once(fn: Callable[..., Any], arg: Any, stats: list | None = None) -> float:
     t0 = time.perf_counter()
-    fn() if arg is None else fn(arg)
-    return time.perf_counter() - t0
+    out = fn() if arg is None else fn(arg)
+    dt = time.perf_counter() - t0
+    if stats is not None and isinstance(out, dict):
+        stats.append(out)
+    return dt
+
+
+def _median_stats(stats: list[dict]) -> dict[str, float]:
+    """Per key, the median over runs of the numbers a callable returned (e.g. percentiles)."""
+    keys = [k for k in stats[0] if isinstance(stats[0][k], (int, float))] if stats else []
+    return {k: statistics.median(float(s[k]) for s in stats) for k in keys}
 
 
 def measure(b: Benchmark, repeat: int = 5) -> Result:
@@ -80,13 +89,17 @@ def measure(b: Benchmark, repeat: int = 5) -> Result:
     if b.reference:
         _time_once(b.reference, arg)
     times, ref_times = [], []
+    stats: list[dict] = []
+    ref_stats: list[dict] = []
     for _ in range(repeat):
-        times.append(_time_once(b.run, arg))
+        times.append(_time_once(b.run, arg, stats))
         if b.reference:
-            ref_times.append(_time_once(b.reference, arg))
+            ref_times.append(_time_once(b.reference, arg, ref_stats))
+    # A callable that returns a dict of numbers (say tick percentiles) has their medians kept.
+    extra = {k: v for k, v in (("run", _median_stats(stats)), ("reference", _median_stats(ref_stats))) if v}
     return Result(b.name, statistics.median(times), times,
                   statistics.median(ref_times) if ref_times else None, b.work, b.unit, b.target,
-                  b.reference_name)
+                  b.reference_name, extra)
 
 
 def _fmt_time(s: float) -> str:

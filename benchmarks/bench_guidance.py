@@ -5,7 +5,8 @@ the arms. ``guidance.tick`` runs :meth:`TaskRecognizer.step` in the guidance sta
 stream moving at 5 cm/s (a new equidistant point every 2 mm): online segmentation, Algorithm 1,
 windowed recognition over all 25 primitives whenever a point is completed, closest setpoint,
 proportional force. ``python benchmarks/bench_guidance.py`` prints p50 and p99 over 20 000
-ticks (target p99 < 100 µs). ``guidance.windowed_forward`` scores 200 two-point windows under
+ticks (target p99 < 100 µs), with the C++ tick parts and with the Python reference path;
+``benchmarks/run.py guidance`` times both interleaved (the ratio) and prints their percentiles. ``guidance.windowed_forward`` scores 200 two-point windows under
 all 25 position CHMMs: the batched log-space Forward against hmmlearn's ``score`` called per
 model and window (target ratio >= 20).
 """
@@ -46,13 +47,13 @@ def make_library(seed: int = 7):
     return TaskLibrary(tasks)
 
 
-def _tick_setup():
+def _tick_setup(backend: str = "auto"):
     from skilltransfer.plugins import get_registry
     from skilltransfer.recognition import RecognitionState, TaskRecognizer
 
     logging.getLogger("skilltransfer.recognition").setLevel(logging.WARNING)
     lib = make_library()
-    rec = TaskRecognizer(lib, get_registry().create("guidance", "proportional"))
+    rec = TaskRecognizer(lib, get_registry().create("guidance", "proportional"), backend=backend)
     rec._change(RecognitionState.GUIDANCE, "benchmark", "task0", 0)
     n = 20_000
     t = np.arange(n) / 1000.0
@@ -62,11 +63,14 @@ def _tick_setup():
     return rec, t, left, right
 
 
-def tick_percentiles(n: int = 20_000) -> dict[str, float]:
-    """p50 and p99 [µs] of one TaskRecognizer.step over ``n`` ticks (see the module docstring)."""
+def tick_percentiles(n: int = 20_000, backend: str = "auto") -> dict[str, float]:
+    """p50 and p99 [µs] of one TaskRecognizer.step over ``n`` ticks (see the module docstring).
+
+    ``backend``: the recognizer's numeric tick parts, ``"cpp"`` or the ``"python"`` reference.
+    """
     import time
 
-    rec, t, left, right = _tick_setup()
+    rec, t, left, right = _tick_setup(backend)
     dts = np.empty(n)
     cpu = np.empty(n)
     clock = time.perf_counter
@@ -110,12 +114,14 @@ BENCHMARKS = [
     Benchmark("guidance.windowed_forward", _windowed, reference=_hmmlearn, setup=_window_setup,
               work=N_WINDOWS * N_TASKS * N_PRIMS, unit="window-models", target="ratio >= 20",
               reference_name="hmmlearn score"),
-    Benchmark("guidance.tick_20k", lambda: tick_percentiles(), work=20_000, unit="ticks",
-              target="p99 < 100 us (see __main__)"),
+    Benchmark("guidance.tick_20k", lambda: tick_percentiles(backend="cpp"), work=20_000, unit="ticks",
+              reference=lambda: tick_percentiles(backend="python"), reference_name="python tick",
+              target="p99 < 100 us (percentiles below)"),
 ]
 
 if __name__ == "__main__":
     from benchmarks._harness import format_table, measure
 
-    print(tick_percentiles())
+    print("cpp:", tick_percentiles(backend="cpp"))
+    print("python:", tick_percentiles(backend="python"))
     print(format_table([measure(BENCHMARKS[0], repeat=5)]))

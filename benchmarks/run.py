@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
 import pathlib
 import sys
 
@@ -54,10 +55,17 @@ def main(argv: list[str] | None = None) -> int:
         print("no benchmark matches", args.filters, file=sys.stderr)
         return 1
     results: list[Result] = []
+    load = os.getloadavg()
     for b in benches:
         print(f"running {b.name} ...", file=sys.stderr, flush=True)
         results.append(measure(b, repeat=args.repeat))
     print(format_table(results))
+    for r in results:
+        for side, st in r.extra.items():
+            print(f"{r.name} [{r.reference_name if side == 'reference' else 'candidate'}]: "
+                  + ", ".join(f"{k} {v:.4g}" for k, v in st.items()))
+    print(f"load average at start: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} "
+          f"({os.cpu_count()} cores); at end: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps([r.as_dict() for r in results], indent=2))

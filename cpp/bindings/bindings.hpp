@@ -10,4 +10,5 @@ void bind_trocar(pybind11::module_& m);
 void bind_geometry(pybind11::module_& m);
 void bind_metrics(pybind11::module_& m);
 void bind_hexa(pybind11::module_& kin);
+void bind_recognition(pybind11::module_& m);
 }  // namespace skilltransfer::bindings

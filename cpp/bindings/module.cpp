@@ -18,4 +18,6 @@ PYBIND11_MODULE(_core, m) {
   bind_geometry(geometry);
   auto metrics = m.def_submodule("metrics", "Trajectory comparison metrics");
   bind_metrics(metrics);
+  auto recognition = m.def_submodule("recognition", "Guidance tick: online resampling, windowed Forward, closest setpoint");
+  bind_recognition(recognition);
 }

@@ -47,3 +47,23 @@ def test_guidance_follows_every_primitive_of_a_tremulous_operator():
     assert [e.primitive for e in guided] == [1, 2, 3, 4]
     released = [e for e in run["events"] if "released" in e.reason]
     assert released and released[0].t_s <= run["t_end"] + 0.3
+
+
+def test_study_runs_through_the_campaign_journal_and_resumes(tmp_path):
+    from skilltransfer.experiments import LocalExecutor, read_journal
+
+    kw = dict(n_users=2, tasks=("peg_transfer",), rate_hz=100.0, progress=False, plots=False,
+              executor=LocalExecutor(1))
+    rep = run_guidance_study(tmp_path, **kw)
+    recs = read_journal(tmp_path / "campaign" / "runs.jsonl")
+    assert len(recs) == 2 and {r["status"] for r in recs} == {"ok"}
+    by_user = {r["user"]: r for r in recs}
+    per = rep["tasks"]["peg_transfer"]["per_user"]
+    for i, user in enumerate(rep["users"]):
+        for m in METRICS:
+            assert per["guided"][i][m] == by_user[user][f"guided.{m}"]
+            assert per["unguided"][i][m] == by_user[user][f"unguided.{m}"]
+    # A second call finds every run in the journal: nothing is executed again, same report.
+    again = run_guidance_study(tmp_path, **kw)
+    assert len(read_journal(tmp_path / "campaign" / "runs.jsonl")) == 2
+    assert again["tasks"] == rep["tasks"]

@@ -10,8 +10,13 @@ bounding cuboid) [m^3], time [s], RMS of the distance to the arm's regressed set
 trajectories [m]. Per task and metric: the number of users who improved and two paired tests
 (one-sided: unguided > guided): the paired t-test and the exact Wilcoxon signed-rank test.
 
-Outputs: ``report.json`` and ``trajectories_<task>.png`` (Figs. 9-10), ``metrics_<task>.png``
-(Figs. 11-12).
+The runs go through the campaign API (:mod:`skilltransfer.experiments`): one run per task and
+user (:func:`study_run`, both conditions, so each pair shares its operator), on a local process
+pool or Ray; the report is aggregated from the campaign's journal (:func:`aggregate_study`).
+
+Outputs: ``report.json``, ``campaign/`` (journal ``runs.jsonl``, ``results.csv``,
+``summary.json``), ``trajectories/`` (one NPZ per task and user), ``trajectories_<task>.png``
+(Figs. 9-10) and ``metrics_<task>.png`` (Figs. 11-12).
 """
 
 from __future__ import annotations
@@ -28,9 +33,10 @@ from .._atomic import atomic_open, atomic_write_text
 from ..metrics import distance_to_polyline
 from ..recognition import TaskLibrary, TaskRecognizer, train_task
 from ._guidance_tasks import STUDY_TASKS, demonstrate
-from ._operators import Operator, make_operators, perform
+from ._operators import make_operators, perform
 
-__all__ = ["METRICS", "build_library", "run_metrics", "run_guidance_study", "SEGMENTATION"]
+__all__ = ["METRICS", "STUDY_RUN", "aggregate_study", "build_library", "run_metrics", "run_guidance_study",
+           "SEGMENTATION", "study_campaign", "study_run"]
 
 METRICS = ("path_length_m", "workspace_volume_m3", "time_s", "rms_error_m")
 #: Velocity segmentation of the study (demonstrations and live stream).
@@ -89,11 +95,105 @@ def _paired_tests(unguided: np.ndarray, guided: np.ndarray) -> dict[str, float]:
     return {"p_ttest": float(t.pvalue), "p_wilcoxon": float(w.pvalue) if w is not None else 1.0}
 
 
+#: The campaign run function of the study (one run = one user, one task, both conditions).
+STUDY_RUN = "skilltransfer.pipelines.guidance_study:study_run"
+
+
+def study_run(params: dict, seed: int) -> dict:
+    """One campaign run: operator ``params["user"]`` performs ``params["task"]`` without and then
+    with guidance.
+
+    ``params``: ``library`` (folder of the saved task library), ``task``, ``user`` (index),
+    ``n_users``, ``guidance``, ``guidance_params`` (dict), ``rate_hz`` and, optionally,
+    ``trajectories`` (folder for an NPZ of both runs, read back for the plots). ``seed`` seeds
+    the operators (:func:`make_operators`), the same for every run of a study.
+
+    Returns a flat dict: ``user``, ``task``, ``unguided.<metric>`` and ``guided.<metric>`` for
+    every metric of :data:`METRICS`, and the recognition outcome ``engaged``,
+    ``engaged_at_s`` (from the start of the task, or None), ``engaged_task``, ``released``.
+    """
+    from .._atomic import atomic_write_bytes, npz_bytes
+    from ..plugins import get_registry
+
+    lib = TaskLibrary.load(params["library"])
+    task = str(params["task"])
+    if task not in STUDY_TASKS:
+        from ..errors import InvalidInputError
+
+        raise InvalidInputError(f"params.task: unknown study task {task!r}; expected one of {sorted(STUDY_TASKS)}")
+    op = make_operators(int(params["n_users"]), int(seed))[int(params["user"])]
+    rate = float(params["rate_hz"])
+    r0 = perform(STUDY_TASKS[task], op, None, rate_hz=rate)
+    law = get_registry().create("guidance", str(params["guidance"]), **dict(params.get("guidance_params") or {}))
+    r1 = perform(STUDY_TASKS[task], op, TaskRecognizer(lib, law, **SEGMENTATION), rate_hz=rate)
+    out: dict = {"user": op.name, "task": task}
+    for cond, r in (("unguided", r0), ("guided", r1)):
+        out.update({f"{cond}.{m}": v for m, v in run_metrics(r, lib, task).items()})
+    eng = [e for e in r1["events"] if e.new.value == "guidance"]
+    out.update({"engaged": bool(eng), "engaged_at_s": eng[0].t_s - r1["t_start"] if eng else None,
+                "engaged_task": eng[0].task if eng else None,
+                "released": any("released" in e.reason for e in r1["events"])})
+    if params.get("trajectories"):
+        arrays = {}
+        for cond, r in (("unguided", r0), ("guided", r1)):
+            for arm, P in r["positions"].items():
+                arrays[f"{cond}.{arm}"] = P
+        atomic_write_bytes(pathlib.Path(params["trajectories"]) / f"{task}_{op.name}.npz", npz_bytes(**arrays))
+    return out
+
+
+def study_campaign(library_dir: str | pathlib.Path, *, n_users: int = 8, guidance: str = "proportional",
+                   guidance_params: dict | None = None, rate_hz: float = 200.0, seed: int = 7,
+                   tasks: Sequence[str] = tuple(STUDY_TASKS), trajectories_dir: str | pathlib.Path | None = None):
+    """The study as a :class:`~skilltransfer.experiments.Campaign`: one run per (task, user)."""
+    from ..experiments import Campaign, grid
+
+    params = dict(guidance_params if guidance_params is not None else DEFAULT_LAW_PARAMS.get(guidance, {}))
+    runs = grid({"task": list(tasks), "user": list(range(int(n_users))), "n_users": [int(n_users)],
+                 "library": [str(library_dir)], "guidance": [guidance], "guidance_params": [params],
+                 "rate_hz": [float(rate_hz)],
+                 "trajectories": [str(trajectories_dir) if trajectories_dir is not None else ""]},
+                seeds=[int(seed)])
+    return Campaign("guidance_study", STUDY_RUN, runs, preload=("skilltransfer.pipelines.guidance_study",))
+
+
+def aggregate_study(records: Sequence[dict], tasks: Sequence[str], n_users: int) -> dict[str, dict]:
+    """Per task: the Table I counts and paired tests per metric, recognition and per-user rows,
+    from the campaign's journal records (one per task and user)."""
+    from ..errors import SkillTransferError
+
+    bad = [r for r in records if r.get("status") != "ok"]
+    if bad:
+        raise SkillTransferError(f"guidance study: {len(bad)} run(s) failed, first: {bad[0].get('error')}")
+    out = {}
+    for task in tasks:
+        rows = sorted((r for r in records if r["task"] == task), key=lambda r: int(r["param.user"]))
+        if len(rows) != n_users:
+            raise SkillTransferError(f"guidance study: {task}: {len(rows)} of {n_users} users recorded")
+        per = {c: [{m: float(r[f"{c}.{m}"]) for m in METRICS} for r in rows] for c in ("unguided", "guided")}
+        table = {}
+        for m in METRICS:
+            u = np.array([x[m] for x in per["unguided"]])
+            g = np.array([x[m] for x in per["guided"]])
+            table[m] = {"improved": int(np.sum(g < u)), "of": len(rows),
+                        "unguided_mean": float(u.mean()), "guided_mean": float(g.mean()),
+                        **_paired_tests(u, g)}
+        engaged = [{"user": r["user"], "engaged": bool(r["engaged"]), "engaged_at_s": r["engaged_at_s"],
+                    "task": r["engaged_task"], "released": bool(r["released"])} for r in rows]
+        out[task] = {"metrics": table, "recognition": engaged, "per_user": per}
+    return out
+
+
 def run_guidance_study(out_dir: str | pathlib.Path, *, n_users: int = 8, guidance: str = "proportional",
                        guidance_params: dict | None = None, rate_hz: float = 200.0, seed: int = 7,
                        tasks: Sequence[str] = tuple(STUDY_TASKS), plots: bool = True,
-                       progress: bool = True) -> dict:
+                       progress: bool = True, executor=None) -> dict:
     """Run the study and write ``report.json`` (+ plots) into ``out_dir``; returns the report.
+
+    The runs (one per task and user, both conditions) go through the campaign API
+    (:func:`~skilltransfer.experiments.run_campaign`): journal, results table and campaign summary
+    in ``out_dir/campaign``, trajectories in ``out_dir/trajectories``; the report is aggregated
+    from the journal, so an interrupted study resumes where it stopped.
 
     Parameters
     ----------
@@ -106,52 +206,43 @@ def run_guidance_study(out_dir: str | pathlib.Path, *, n_users: int = 8, guidanc
         Its constructor parameters (default: :data:`DEFAULT_LAW_PARAMS`).
     rate_hz : float
         Haptic-loop rate of the simulation.
+    executor : LocalExecutor or RayExecutor, optional
+        Default: a local process pool (:class:`~skilltransfer.experiments.LocalExecutor`).
     """
-    from ..plugins import get_registry
+    from ..experiments import LocalExecutor, run_campaign
 
     out = pathlib.Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
+    if progress:
+        print("guidance study: demonstrating and encoding the tasks", file=sys.stderr)
     lib = build_library(tasks=tasks)
     lib.save(out / "library")
-    params = dict(guidance_params if guidance_params is not None else DEFAULT_LAW_PARAMS.get(guidance, {}))
-    ops = make_operators(n_users, seed)
+    camp = study_campaign(out / "library", n_users=n_users, guidance=guidance, guidance_params=guidance_params,
+                          rate_hz=rate_hz, seed=seed, tasks=tasks, trajectories_dir=out / "trajectories")
+    res = run_campaign(camp, out / "campaign", executor=executor if executor is not None else LocalExecutor(),
+                       progress=progress)
+    params = camp.runs[0].params["guidance_params"]
     report: dict = {"job": "guidance_study", "guidance": guidance, "guidance_params": params,
-                    "rate_hz": rate_hz, "users": [o.name for o in ops], "tasks": {}}
-    runs: dict[str, dict[str, list[dict]]] = {}
-    for task in tasks:
-        per = {"unguided": [], "guided": []}
-        engaged = []
-        runs[task] = {"unguided": [], "guided": []}
-        for i, op in enumerate(ops):
-            if progress:
-                print(f"guidance study: {task} {op.name} ({i + 1}/{len(ops)})", file=sys.stderr)
-            r0 = perform(STUDY_TASKS[task], op, None, rate_hz=rate_hz)
-            law = get_registry().create("guidance", guidance, **params)
-            rec = TaskRecognizer(lib, law, **SEGMENTATION)
-            r1 = perform(STUDY_TASKS[task], op, rec, rate_hz=rate_hz)
-            runs[task]["unguided"].append(r0)
-            runs[task]["guided"].append(r1)
-            per["unguided"].append(run_metrics(r0, lib, task))
-            per["guided"].append(run_metrics(r1, lib, task))
-            eng = [e for e in r1["events"] if e.new.value == "guidance"]
-            engaged.append({"user": op.name, "engaged": bool(eng),
-                            "engaged_at_s": eng[0].t_s - r1["t_start"] if eng else None,
-                            "task": eng[0].task if eng else None,
-                            "released": any("released" in e.reason for e in r1["events"])})
-        table = {}
-        for m in METRICS:
-            u = np.array([r[m] for r in per["unguided"]])
-            g = np.array([r[m] for r in per["guided"]])
-            table[m] = {"improved": int(np.sum(g < u)), "of": len(ops),
-                        "unguided_mean": float(u.mean()), "guided_mean": float(g.mean()),
-                        **_paired_tests(u, g)}
-        report["tasks"][task] = {"metrics": table, "recognition": engaged, "per_user": per}
+                    "rate_hz": rate_hz, "users": [o.name for o in make_operators(n_users, seed)],
+                    "campaign": str(out / "campaign"), "tasks": aggregate_study(res.records, tasks, n_users)}
     report["elapsed_s"] = time.perf_counter() - t0
     atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
     if plots:
-        _plots(out, runs, report, lib)
+        _plots(out, _load_trajectories(out / "trajectories", report), report, lib)
     return report
+
+
+def _load_trajectories(folder: pathlib.Path, report: dict) -> dict:
+    runs: dict = {}
+    for task in report["tasks"]:
+        runs[task] = {"unguided": [], "guided": []}
+        for user in report["users"]:
+            with np.load(folder / f"{task}_{user}.npz", allow_pickle=False) as z:
+                for cond in ("unguided", "guided"):
+                    runs[task][cond].append({"positions": {k.split(".", 1)[1]: z[k] for k in z.files
+                                                           if k.startswith(cond + ".")}})
+    return runs
 
 
 def _plots(out: pathlib.Path, runs: dict, report: dict, lib: TaskLibrary) -> None:

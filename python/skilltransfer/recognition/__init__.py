@@ -6,7 +6,8 @@ one :class:`GaussianCHMM` per primitive (Baum-Welch via hmmlearn); :func:`gmr` r
 setpoints over the pseudo-time; a :class:`TaskLibrary` stores tasks (JSON + NPZ).
 
 Run time (Section II-E, II-F): :class:`TaskRecognizer` is the search -> identify -> guidance
-state machine over the live stream (:class:`OnlineResampler`, :class:`WindowedForward`).
+state machine over the live stream (:class:`OnlineResampler`, :class:`WindowedForward`; their C++
+twins through :func:`make_resampler`, :func:`make_windowed_forward`, :func:`closest_setpoint`).
 """
 
 from ._chmm import FitInfo, GaussianCHMM, fit_chmm, left_right_init, with_pseudo_time
@@ -16,6 +17,7 @@ from ._library import FRAMES, PrimitiveModel, TaskLibrary, TaskLibraryError, Tas
 from ._online import RecognitionState, StateChange, TaskRecognizer, score_segment
 from ._resample import OnlineResampler, resample_equidistant, resample_to_count
 from ._segment_online import OnlineSegmenter, SegmentEvent
+from ._tick import closest_setpoint, make_resampler, make_windowed_forward
 from ._train import MovementSegment, default_segmenter, movement_segments, segment_features, train_task
 
 __all__ = [
@@ -35,10 +37,13 @@ __all__ = [
     "TaskModel",
     "TaskRecognizer",
     "WindowedForward",
+    "closest_setpoint",
     "default_segmenter",
     "fit_chmm",
     "gmr",
     "left_right_init",
+    "make_resampler",
+    "make_windowed_forward",
     "movement_segments",
     "resample_equidistant",
     "resample_to_count",

@@ -34,10 +34,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from ._forward import ModelBank, WindowedForward
+from ._forward import ModelBank
 from ._library import TaskLibrary
-from ._resample import OnlineResampler, resample_to_count
+from ._resample import resample_to_count
 from ._segment_online import OnlineSegmenter
+from ._tick import closest_setpoint, make_resampler, make_windowed_forward, resolve_backend
 
 __all__ = ["RecognitionState", "StateChange", "TaskRecognizer", "score_segment"]
 
@@ -112,12 +113,15 @@ class TaskRecognizer:
         A guided primitive is finished when its arm stops beyond this share of its setpoints.
     evidence_margin : float
         Clustered tasks: lead (in summed log-likelihood per point) that identifies a task.
+    backend : {"auto", "cpp", "python"}
+        Numeric tick parts (Algorithm 1, windowed Forward, closest setpoint): the C++ twins
+        (``"auto"`` when built) or the Python reference; the decisions are the same code.
     """
 
     def __init__(self, library: TaskLibrary, guidance=None, *, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, min_samples: int = 4, smoothing_samples: int = 1,
                  window: int = 2, engage_fraction: float = 0.5, end_progress: float = 0.75,
-                 evidence_margin: float = 20.0) -> None:
+                 evidence_margin: float = 20.0, backend: str = "auto") -> None:
         if len(library) == 0:
             raise InvalidInputError("library: has no tasks")
         self.library = library
@@ -126,6 +130,7 @@ class TaskRecognizer:
         self.engage_fraction = float(engage_fraction)
         self.end_progress = float(end_progress)
         self.evidence_margin = float(evidence_margin)
+        self.backend = resolve_backend(backend)
         self._seg_args = (min_speed_m_s, min_path_length_m, min_samples, smoothing_samples)
         # One bank of every primitive's position model (all tasks), in library order.
         self._index: list[tuple[str, int]] = []
@@ -144,6 +149,7 @@ class TaskRecognizer:
         self._trial = frames == {"trial"}  # positions relative to each arm's first sample
         self.radius_m = min(radii)
         self._setpoint_sets: dict[tuple[str, int], object] = {}
+        self._held: dict[tuple[str, int, str], int | None] = {}
         self.reset()
 
     # -- state -------------------------------------------------------------------------------
@@ -156,8 +162,8 @@ class TaskRecognizer:
         self.identified_task: str | None = None
         self.evidence = {t.name: 0.0 for t in self.library}
         self._seg: dict[str, OnlineSegmenter] = {}
-        self._res: dict[str, OnlineResampler] = {}
-        self._wf: dict[str, WindowedForward] = {}
+        self._res: dict[str, object] = {}
+        self._wf: dict[str, object] = {}
         self._buf: dict[str, list[np.ndarray]] = {}
         self._start_pt: dict[str, np.ndarray] = {}
         self._travel: dict[str, float] = {}
@@ -172,8 +178,8 @@ class TaskRecognizer:
     def _arm(self, arm: str) -> None:
         if arm not in self._seg:
             self._seg[arm] = OnlineSegmenter(*self._seg_args)
-            self._res[arm] = OnlineResampler(self.radius_m)
-            self._wf[arm] = WindowedForward(self.bank, self.window)
+            self._res[arm] = make_resampler(self.radius_m, self.backend)
+            self._wf[arm] = make_windowed_forward(self.bank, self.window, self.backend)
             self._buf[arm] = []
             self._n[arm] = 0
 
@@ -235,17 +241,13 @@ class TaskRecognizer:
         prims = self.library[self.task].primitives
         i = self.primitive
         if prims[i].arm != arm:
-            # The other instrument is held on its own path: its last primitive before the
-            # current one (or, before its first, the next one it will perform).
-            before = [j for j in range(i) if prims[j].arm == arm]
-            after = [j for j in range(i + 1, len(prims)) if prims[j].arm == arm]
-            if not before and not after:
+            i = self._held_primitive(self.task, i, arm)
+            if i is None:
                 return np.zeros(3)
-            i = before[-1] if before else after[0]
         sps = self._setpoints(self.task, i)
         if i == self.primitive:
-            d = np.einsum("ij,ij->i", sps.positions - x, sps.positions - x)
-            self._progress = float(np.argmin(d)) / max(len(d) - 1, 1)
+            n = len(sps.positions)
+            self._progress = closest_setpoint(sps.positions, x, self.backend)[0] / max(n - 1, 1)
         prev = self._prev.get(arm)
         v = np.zeros(3) if prev is None or t_s <= prev[0] else (x - prev[1]) / (t_s - prev[0])
         law = self._laws.get(arm)
@@ -256,6 +258,18 @@ class TaskRecognizer:
             law.reset(sps)
             self._law_set[arm] = sps
         return law.tick(t_s, x, v, sps)
+
+    def _held_primitive(self, task: str, i: int, arm: str) -> int | None:
+        """While primitive ``i`` of ``task`` is guided, the other instrument ``arm`` is held on
+        its own path: its last primitive before ``i`` (or, before its first, the next one it
+        will perform); ``None`` if the task never uses ``arm``. Cached: asked every tick."""
+        key = (task, i, arm)
+        if key not in self._held:
+            prims = self.library[task].primitives
+            before = [j for j in range(i) if prims[j].arm == arm]
+            after = [j for j in range(i + 1, len(prims)) if prims[j].arm == arm]
+            self._held[key] = before[-1] if before else (after[0] if after else None)
+        return self._held[key]
 
     def _on_moving(self, arm: str, x: np.ndarray) -> None:
         new = self._res[arm].push(x)

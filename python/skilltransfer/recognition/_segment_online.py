@@ -52,14 +52,14 @@ class OnlineSegmenter:
         self._run_t0 = 0.0
         self._run_len = 0.0
         self._last_t = 0.0
-        self._cum_prev: np.ndarray | None = None
+        self._cum_prev: tuple | None = None
 
     @property
     def moving(self) -> bool:
         """True while a run is open (as of the last classified sample, one behind the input)."""
         return self._run_start is not None
 
-    def _classify(self, i: int, speed: float, t_i: float, x_i: np.ndarray) -> list[SegmentEvent]:
+    def _classify(self, i: int, speed: float, t_i: float, x_i: tuple) -> list[SegmentEvent]:
         self._speeds.append(speed)
         sm = sum(self._speeds) / len(self._speeds)
         out: list[SegmentEvent] = []
@@ -68,7 +68,9 @@ class OnlineSegmenter:
                 self._run_start, self._run_t0, self._run_len = i, t_i, 0.0
                 out.append(SegmentEvent("start", i, i + 1, t_i, t_i, False, 0.0))
             else:
-                self._run_len += float(np.linalg.norm(x_i - self._cum_prev))
+                p = self._cum_prev
+                d0, d1, d2 = x_i[0] - p[0], x_i[1] - p[1], x_i[2] - p[2]
+                self._run_len += math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
         elif self._run_start is not None:
             out.append(self._close(i))
         self._cum_prev = x_i
@@ -84,7 +86,8 @@ class OnlineSegmenter:
 
     def push(self, t_s: float, position: np.ndarray) -> list[SegmentEvent]:
         """Feed sample ``n`` (time [s], position (3,) [m]); returns the events it causes."""
-        x = np.asarray(position, dtype=float)
+        # Plain floats: numpy's per-call overhead on 3-vectors would dominate a 1 kHz tick.
+        x = tuple(np.asarray(position, dtype=float).reshape(3).tolist())
         self._t.append(float(t_s))
         self._x.append(x)
         self._n += 1
@@ -97,13 +100,17 @@ class OnlineSegmenter:
         t0, t1, t2 = self._t
         x0, x1, x2 = self._x
         hs, hd = t1 - t0, t2 - t1
-        g = (hs * hs * x2 + (hd * hd - hs * hs) * x1 - hd * hd * x0) / (hs * hd * (hd + hs))
-        return self._classify(n - 2, math.sqrt(float(g @ g)), t1, x1)
+        a, b, c, den = hs * hs, hd * hd - hs * hs, hd * hd, hs * hd * (hd + hs)
+        g0 = (a * x2[0] + b * x1[0] - c * x0[0]) / den
+        g1 = (a * x2[1] + b * x1[1] - c * x0[1]) / den
+        g2 = (a * x2[2] + b * x1[2] - c * x0[2]) / den
+        return self._classify(n - 2, math.sqrt(g0 * g0 + g1 * g1 + g2 * g2), t1, x1)
 
     def _one_sided(self, a: int, b: int) -> float:
-        ta, tb = self._t[a], self._t[b]
-        d = (self._x[b] - self._x[a]) / (tb - ta)
-        return math.sqrt(float(d @ d))
+        h = self._t[b] - self._t[a]
+        xa, xb = self._x[a], self._x[b]
+        d0, d1, d2 = (xb[0] - xa[0]) / h, (xb[1] - xa[1]) / h, (xb[2] - xa[2]) / h
+        return math.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
 
     def finish(self) -> list[SegmentEvent]:
         """End of stream: classify the last sample (one-sided difference) and close any run."""

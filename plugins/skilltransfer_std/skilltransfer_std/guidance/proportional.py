@@ -9,18 +9,29 @@ guidance can never overpower the surgeon.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.spatial import cKDTree
 
+from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import GuidanceLaw, SetpointSet, saturate
+from skilltransfer.recognition import closest_setpoint
+from skilltransfer.recognition._tick import core_recognition
 from skilltransfer.validation import check_array, check_positive
+
+#: Up to this many setpoints the compiled brute-force search (a few ns per point) beats a k-d
+#: tree query, whose Python call alone costs microseconds; larger sets get the tree.
+BRUTE_FORCE_MAX = 256
 
 
 class ProportionalGuidance(GuidanceLaw):
     """F = K (s* - x), with s* the setpoint closest to x and |F| <= max_force_n.
 
-    The k-d tree over the setpoints is built once per :class:`SetpointSet` (on :meth:`reset`
-    or the first tick that sees the set), so a tick costs one nearest-neighbour query.
+    The nearest-neighbour index over the setpoints is built once per :class:`SetpointSet` (on
+    :meth:`reset` or the first tick that sees the set), so a tick costs one query: a k-d tree
+    for large sets, the compiled brute-force search (``closest_setpoint``) for small ones
+    (<= :data:`BRUTE_FORCE_MAX` points, the GMR setpoints of a primitive).
 
     Parameters
     ----------
@@ -40,12 +51,14 @@ class ProportionalGuidance(GuidanceLaw):
         #: How often an index was built (one per setpoint set; the tests hold it to that).
         self.index_builds = 0
 
-    def _index(self, setpoints: SetpointSet) -> cKDTree:
+    def _index(self, setpoints: SetpointSet) -> cKDTree | None:
+        """The set's index: a k-d tree, or ``None`` for the compiled brute-force search."""
         if setpoints is not self._set:
-            self._tree = cKDTree(setpoints.positions)
+            small = len(setpoints.positions) <= BRUTE_FORCE_MAX and core_recognition() is not None
+            self._tree = None if small else cKDTree(setpoints.positions)
             self._set = setpoints
             self.index_builds += 1
-        return self._tree  # type: ignore[return-value]
+        return self._tree
 
     def reset(self, setpoints: SetpointSet | None = None) -> None:
         if setpoints is not None:
@@ -53,9 +66,19 @@ class ProportionalGuidance(GuidanceLaw):
 
     def tick(self, t_s: float, position: np.ndarray, velocity: np.ndarray,
              setpoints: SetpointSet) -> np.ndarray:
-        x = check_array(position, "position", shape=(3,))
-        _, i = self._index(setpoints).query(x)
-        return saturate(self.stiffness_n_m * (setpoints.positions[i] - x), self.max_force_n)
+        x = np.asarray(position, dtype=float)
+        if x.shape != (3,):
+            raise InvalidInputError(f"position: expected shape (3,), got {x.shape}")
+        tree = self._index(setpoints)
+        if tree is None:
+            i = closest_setpoint(setpoints.positions, x, "cpp")[0]  # rejects non-finite x
+        else:
+            if not np.isfinite(x).all():
+                raise InvalidInputError("position: expected finite numbers")
+            i = int(tree.query(x)[1])
+        f = self.stiffness_n_m * (setpoints.positions[i] - x)
+        mag = math.sqrt(float(f @ f))
+        return f * (self.max_force_n / mag) if mag > self.max_force_n else f
 
     def force(self, position: np.ndarray, setpoints: SetpointSet | np.ndarray) -> np.ndarray:
         """Vectorised batch form (one query for all positions); same result as :meth:`tick`."""
@@ -67,6 +90,7 @@ class ProportionalGuidance(GuidanceLaw):
 
             raise InvalidInputError(f"position: expected shape (n, 3) or (3,), got {x.shape}")
         sp = setpoints if isinstance(setpoints, SetpointSet) else SetpointSet(setpoints)
-        _, idx = self._index(sp).query(x2)
+        self._index(sp)
+        _, idx = cKDTree(sp.positions).query(x2) if self._tree is None else self._tree.query(x2)
         f = saturate(self.stiffness_n_m * (sp.positions[idx] - x2), self.max_force_n)
         return f[0] if single else f
