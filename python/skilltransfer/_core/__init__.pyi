@@ -6,7 +6,8 @@ from . import kinematics
 from . import fluid
 from . import geometry
 from . import metrics
-__all__: list[str] = ['fluid', 'geometry', 'kinematics', 'metrics']
+from . import recognition
+__all__: list[str] = ['fluid', 'geometry', 'kinematics', 'metrics', 'recognition']
 def _raise_for_test(kind: str) -> None:
     """
     Throw a C++ error of the given kind (tests the translation).
