@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+
 from skilltransfer.cli import main
 from skilltransfer.pipelines.guidance_study import METRICS, run_guidance_study
 
@@ -30,8 +32,8 @@ def test_study_cli_rejects_a_single_user(tmp_path, capsys):
 
 
 def test_guidance_follows_every_primitive_of_a_tremulous_operator():
-    # user3's tremor splits the 4th needle-passing movement into an accepted run that stops at
-    # 73 % of the primitive and twitch-sized remainders. Guidance must still move on to the 5th
+    # user3's tremor splits a needle-passing movement into an accepted run that stops short of
+    # the primitive's end and twitch-sized remainders (before the fix: guidance stuck there). Guidance must still move on to the 5th
     # primitive (and release at the end), not hold the arm on the 4th while it performs the 5th.
     from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS
     from skilltransfer.pipelines._operators import make_operators, perform
@@ -67,3 +69,25 @@ def test_study_runs_through_the_campaign_journal_and_resumes(tmp_path):
     again = run_guidance_study(tmp_path, **kw)
     assert len(read_journal(tmp_path / "campaign" / "runs.jsonl")) == 2
     assert again["tasks"] == rep["tasks"]
+
+
+def test_operator_probes_away_the_unseen_depth_error():
+    # A noiseless operator whose only error is depth along the line of sight still ends every
+    # movement on its goal (the primitive is not done while the needle misses the hole), and
+    # pays for it in time: per primitive, the probe's Fitts time of log2(1 + e / 1 mm) bits.
+    import math
+
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS
+    from skilltransfer.pipelines._operators import _PROBE_S, Operator, perform
+
+    task = STUDY_TASKS["peg_transfer"]
+    runs = {}
+    for e in (0.0, 0.006):
+        op = Operator("still", 0.0, 9.0, 0.0, (0.0, 0.0, 0.0), e, 1.0, 1)
+        runs[e] = perform(task, op, None, rate_hz=200.0)
+        last = task.primitives[-1]
+        end = runs[e]["positions"][last.arm][int(round((runs[e]["t_end"] - 0.005) * 200))]
+        assert np.linalg.norm(end - np.array(last.goal)) < 3e-4
+    extra = runs[0.006]["t_end"] - runs[0.0]["t_end"]
+    expect = len(task.primitives) * _PROBE_S * (math.log2(1 + 6.0) - 0.0)
+    assert abs(extra - expect) < 0.05 * len(task.primitives) + 0.02 * expect

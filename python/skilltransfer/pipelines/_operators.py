@@ -8,7 +8,13 @@ each primitive movement is the task's path seen through the operator's eyes: wit
 bias and a depth-perception error along the camera's viewing direction (a monocular monitor,
 Section III-B), at the operator's own speed. At the end of a movement the operator corrects
 what they can see -- the error across the viewing direction -- in a Fitts-like time that grows
-with the log of that error, then pauses briefly before the next movement.
+with the log of that error. The error along the viewing direction cannot be seen on the
+monocular monitor (Section III-B: "compromised depth perception makes the task somewhat
+challenging"), but the primitive is not done while it lasts -- the needle misses the hole, the
+triangle misses the peg -- so the operator then probes along the line of sight until the
+instrument gets there, in a Fitts-like time with twice the seen correction's time per bit (no
+visual feedback), and pauses briefly before the next movement. (Without this step a depth
+error cost nothing: an unguided operator "finished" a primitive millimetres off the hole.)
 
 The hand dynamics are integrated at ``rate_hz`` with semi-implicit Euler; the recognizer and
 guidance law are called once per tick, exactly as in the haptic loop.
@@ -77,6 +83,7 @@ _K_HAND = 300.0  # N/m
 _B_HAND = 2.0 * 0.9 * math.sqrt(_K_HAND * _MASS_KG)
 _WANDER_TAU_S = 0.4
 _FITTS_S = 0.35  # seconds per bit of visible error
+_PROBE_S = 2.0 * _FITTS_S  # seconds per bit of depth error, found without visual feedback
 _TOL_M = 0.001
 
 
@@ -155,6 +162,14 @@ def perform(task: StudyTask, op: Operator, recognizer=None, *, rate_hz: float = 
         c0 = intent[a].copy()
         for k in range(m):
             intent[a] = c0 - minimum_jerk((k + 1) / m) * lateral
+            tick()
+        # Depth probing: remove the error along the viewing direction, felt, not seen.
+        depth = float((x[a] - goal) @ d)
+        bits = math.log2(1.0 + abs(depth) / _TOL_M)
+        m = max(int(round(_PROBE_S * bits / op.speed * rate_hz)), 1)
+        c0 = intent[a].copy()
+        for k in range(m):
+            intent[a] = c0 - minimum_jerk((k + 1) / m) * depth * d
             tick()
         hold(0.35)
     t_end = t

@@ -3,8 +3,9 @@
 Both tasks (needle passing, peg transfer) are demonstrated in the two-arm scene, encoded into
 one task library (ordered primitive CHMMs, GMR setpoints), and performed by eight simulated
 operators with and without guidance. Guidance is engaged by the recognizer's state machine
-(search -> identify -> guidance) exactly as in the paper: a guided run in which recognition
-fails stays unguided and is reported. Metrics per run (both arms, from the start of the first
+(search -> identify -> guidance) exactly as in the paper, which also restarted a guided run from
+the start position when recognition failed: here up to :data:`MAX_ATTEMPTS` attempts, the count
+reported; a run that never engaged stays unguided and is reported. Metrics per run (both arms, from the start of the first
 movement to the end of the last): path length [m], workspace volume (sum of each arm's
 bounding cuboid) [m^3], time [s], RMS of the distance to the arm's regressed setpoint
 trajectories [m]. Per task and metric: the number of users who improved and two paired tests
@@ -95,6 +96,8 @@ def _paired_tests(unguided: np.ndarray, guided: np.ndarray) -> dict[str, float]:
     return {"p_ttest": float(t.pvalue), "p_wilcoxon": float(w.pvalue) if w is not None else 1.0}
 
 
+#: Guided attempts per user and task until the recognizer engages guidance (Section IV).
+MAX_ATTEMPTS = 3
 #: The campaign run function of the study (one run = one user, one task, both conditions).
 STUDY_RUN = "skilltransfer.pipelines.guidance_study:study_run"
 
@@ -124,15 +127,24 @@ def study_run(params: dict, seed: int) -> dict:
     op = make_operators(int(params["n_users"]), int(seed))[int(params["user"])]
     rate = float(params["rate_hz"])
     r0 = perform(STUDY_TASKS[task], op, None, rate_hz=rate)
-    law = get_registry().create("guidance", str(params["guidance"]), **dict(params.get("guidance_params") or {}))
-    r1 = perform(STUDY_TASKS[task], op, TaskRecognizer(lib, law, **SEGMENTATION), rate_hz=rate)
+    # "In some cases this took more than one attempt, in which case the end-effector positions
+    # were re-initialised to the fixed starting position before starting the task again. All
+    # instances of guided task execution were initiated using the sequence recognition
+    # procedure." (Section IV): a guided run in which guidance never engaged is repeated from the
+    # start, up to MAX_ATTEMPTS times; the last attempt is the one measured.
+    for attempt in range(1, MAX_ATTEMPTS + 1):
+        law = get_registry().create("guidance", str(params["guidance"]), **dict(params.get("guidance_params") or {}))
+        r1 = perform(STUDY_TASKS[task], op, TaskRecognizer(lib, law, **SEGMENTATION), rate_hz=rate,
+                     trial=attempt - 1)
+        if any(e.new.value == "guidance" for e in r1["events"]):
+            break
     out: dict = {"user": op.name, "task": task}
     for cond, r in (("unguided", r0), ("guided", r1)):
         out.update({f"{cond}.{m}": v for m, v in run_metrics(r, lib, task).items()})
     eng = [e for e in r1["events"] if e.new.value == "guidance"]
     out.update({"engaged": bool(eng), "engaged_at_s": eng[0].t_s - r1["t_start"] if eng else None,
                 "engaged_task": eng[0].task if eng else None,
-                "released": any("released" in e.reason for e in r1["events"])})
+                "released": any("released" in e.reason for e in r1["events"]), "attempts": attempt})
     if params.get("trajectories"):
         arrays = {}
         for cond, r in (("unguided", r0), ("guided", r1)):
@@ -179,7 +191,8 @@ def aggregate_study(records: Sequence[dict], tasks: Sequence[str], n_users: int)
                         "unguided_mean": float(u.mean()), "guided_mean": float(g.mean()),
                         **_paired_tests(u, g)}
         engaged = [{"user": r["user"], "engaged": bool(r["engaged"]), "engaged_at_s": r["engaged_at_s"],
-                    "task": r["engaged_task"], "released": bool(r["released"])} for r in rows]
+                    "task": r["engaged_task"], "released": bool(r["released"]), "attempts": int(r["attempts"])}
+                   for r in rows]
         out[task] = {"metrics": table, "recognition": engaged, "per_user": per}
     return out
 
