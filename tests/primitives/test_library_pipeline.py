@@ -115,3 +115,43 @@ def test_example_runs(tmp_path):
     assert res["mean_position_error_m"] < 0.015
     assert (tmp_path / "trajectory_4.png").stat().st_size > 10_000
     assert (tmp_path / "library.json").is_file()
+
+
+def test_library_from_recordings_with_actuation_streams(small):
+    """Recordings with an actuation JointStream (pose clock or own clock) build the same library
+    as the arrays; recordings the library cannot use are refused with the field named."""
+    from skilltransfer.demonstration import ArmRecording, JointStream
+    from skilltransfer.errors import InvalidInputError
+    from skilltransfer.kinematics.soft_arm import SoftArm
+    from skilltransfer.pipelines.promp import generate_demonstrations
+    from skilltransfer.primitives import recording_arrays
+
+    scn, _ = small
+    scn = replace(scn, n_lines=2, n_repetitions=2, ik_features=20)
+    recs = generate_demonstrations(scn, np.random.default_rng(1))
+    assert all(isinstance(r, ArmRecording) and r.actuation.names == SoftArm.actuation_names for r in recs)
+    lo, hi = np.asarray(scn.workspace_lo_m), np.asarray(scn.workspace_hi_m)
+    a = PrimitiveLibrary.from_recordings(recs, lo, hi, ik_features=20)
+    b = PrimitiveLibrary.fit([r.time for r in recs], [r.position for r in recs], [r.actuation.values for r in recs],
+                             lo, hi, ik_features=20)
+    assert a.actuation_names == SoftArm.actuation_names and a.actuation_units == ("m",) * 6
+    assert all(np.array_equal(p.promp.mean_, q.promp.mean_) for p, q in zip(a.primitives, b.primitives))
+    # Actuation on its own (twice as fast, linear-in-time) clock is interpolated onto the pose clock.
+    r = recs[0]
+    ta = np.linspace(r.time[0], r.time[-1], 2 * len(r.time) - 1)
+    lin = 0.001 + 0.002 * ta[:, None] * np.ones((1, 6))
+    own = ArmRecording(r.time, r.position, actuation=JointStream(lin, SoftArm.actuation_names,
+                                                                 SoftArm.actuation_units, time=ta))
+    _, _, u = recording_arrays(own)
+    assert np.allclose(u, 0.001 + 0.002 * r.time[:, None], atol=1e-15)
+    with pytest.raises(InvalidInputError, match="actuation: missing"):
+        recording_arrays(ArmRecording(r.time, r.position))
+    with pytest.raises(InvalidInputError, match="needs \\(x, y, z\\)"):
+        recording_arrays(ArmRecording(r.time, r.position[:, :2], actuation=r.actuation))
+    short = JointStream(lin[:10], SoftArm.actuation_names, SoftArm.actuation_units, time=ta[:10])
+    with pytest.raises(InvalidInputError, match="actuation.time: covers"):
+        recording_arrays(ArmRecording(r.time, r.position, actuation=short))
+    other = ArmRecording(r.time, r.position, actuation=JointStream(r.actuation.values, [f"l{i}" for i in range(6)],
+                                                                   ("m",) * 6))
+    with pytest.raises(InvalidInputError, match=r"recordings\[1\].*differ"):
+        PrimitiveLibrary.from_recordings([r, other], lo, hi)

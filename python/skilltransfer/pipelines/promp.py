@@ -24,6 +24,7 @@ from typing import Any, Callable
 import numpy as np
 
 from .._atomic import atomic_write_bytes
+from ..demonstration import ArmRecording, JointStream
 from ..kinematics.soft_arm import SoftArm
 from ..primitives import (
     PrimitiveLibrary,
@@ -73,8 +74,10 @@ class SoftArmScenario:
 
 
 # -- 1. library ---------------------------------------------------------------------------------
-def generate_demonstrations(scn: SoftArmScenario, rng: np.random.Generator) -> list[dict[str, Any]]:
-    """Directed demonstrations on the nominal arm: dicts with time, position, actuation, direction."""
+def generate_demonstrations(scn: SoftArmScenario, rng: np.random.Generator) -> list[ArmRecording]:
+    """Directed demonstrations on the nominal arm, as the platform records an arm: tracked tip
+    positions on the pose clock and the commanded tendon pulls as the ``actuation`` stream
+    (arm names ``"x+ line 0 rep 0"`` etc.)."""
     arm = scn.arm(loose=False)
     lo, hi = np.asarray(scn.workspace_lo_m), np.asarray(scn.workspace_hi_m)
     lines = np.linspace(0.0, 1.0, scn.n_lines)
@@ -96,7 +99,9 @@ def generate_demonstrations(scn: SoftArmScenario, rng: np.random.Generator) -> l
                 xy = start[None, :] + s[:, None] * (end - start)[None, :]
                 u = arm.pulls_for_tip_xy(xy) + scn.actuation_noise_m * rng.standard_normal((len(t), 6))
                 pos = arm.tip(u) + scn.sensor_noise_m * rng.standard_normal((len(t), 3))
-                out.append({"time": t, "position": pos, "actuation": u, "direction": direction})
+                name = f"{direction} line {len(out) // scn.n_repetitions % scn.n_lines} rep {len(out) % scn.n_repetitions}"
+                out.append(ArmRecording(t, pos, actuation=JointStream(u, SoftArm.actuation_names,
+                                                                      SoftArm.actuation_units), name=name))
     return out
 
 
@@ -107,11 +112,8 @@ def build_library(scn: SoftArmScenario, progress: Callable[[str], None] | None =
     if progress:
         progress(f"library: {len(demos)} directed demonstrations generated")
     spacing = (scn.workspace_hi_m[0] - scn.workspace_lo_m[0]) / max(scn.n_lines - 1, 1)
-    lib = PrimitiveLibrary.fit([d["time"] for d in demos], [d["position"] for d in demos],
-                               [d["actuation"] for d in demos], np.asarray(scn.workspace_lo_m),
-                               np.asarray(scn.workspace_hi_m), group_tol_m=0.3 * spacing,
-                               ik_features=scn.ik_features, seed=scn.seed,
-                               actuation_names=SoftArm.actuation_names, actuation_units=SoftArm.actuation_units)
+    lib = PrimitiveLibrary.from_recordings(demos, np.asarray(scn.workspace_lo_m), np.asarray(scn.workspace_hi_m),
+                                           group_tol_m=0.3 * spacing, ik_features=scn.ik_features, seed=scn.seed)
     lib.info.update({"scenario": "soft arm (PCC, two modules, three tendons each), taut cables"})
     if progress:
         progress(f"library: {len(lib.primitives)} primitives, I-SSGPR with {scn.ik_features} features")

@@ -27,7 +27,8 @@ from __future__ import annotations
 from ._basis import GaussianBasis
 from ._composition import Composition, compose_velocity
 from ._issgpr import ISSGPR, cholesky_rank1_update
-from ._library import DIRECTIONS, LibraryFormatError, LibraryPrimitive, PrimitiveLibrary, group_directed
+from ._library import (DIRECTIONS, LibraryFormatError, LibraryPrimitive, PrimitiveLibrary, group_directed,
+                       recording_arrays)
 from ._promp import ProMP, ViaPoint
 from ._replan import ActivePrimitive, PointPlan, hand_over_weights, plan_point, rest_plan, smoothstep
 from ._segmentation import ConditioningPoints, change_point_test, conditioning_points, insert_intermediate
@@ -43,6 +44,7 @@ __all__ = [
     "LibraryPrimitive",
     "PointPlan",
     "PrimitiveLibrary",
+    "recording_arrays",
     "ProMP",
     "ViaPoint",
     "change_point_test",

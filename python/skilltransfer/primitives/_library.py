@@ -20,13 +20,14 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ..demonstration import ArmRecording
 from ..errors import DataFormatError, InvalidInputError
 from ..storage import load_model, model_paths, save_model
 from ._issgpr import ISSGPR
 from ._promp import ProMP
 
 __all__ = ["DIRECTIONS", "LibraryPrimitive", "PrimitiveLibrary", "LibraryFormatError", "group_directed",
-           "FORMAT_NAME", "FORMAT_VERSION"]
+           "recording_arrays", "FORMAT_NAME", "FORMAT_VERSION"]
 
 DIRECTIONS = ("x+", "x-", "y+", "y-")
 FORMAT_NAME = "skilltransfer.promp_library"
@@ -67,6 +68,39 @@ def group_directed(positions: Sequence[np.ndarray], tol_m: float) -> list[tuple[
                 classes.append((c, [i]))
         out.extend((d, k, members) for k, (_, members) in enumerate(classes))
     return out
+
+
+def recording_arrays(rec: ArmRecording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Pose clock, tip positions (k, 3) and actuation on the pose clock (k, a) of a recording.
+
+    The actuation is the recording's :class:`~skilltransfer.demonstration.JointStream`
+    ``actuation``; on its own clock it is interpolated linearly onto the pose clock, which it
+    must cover.
+
+    Raises
+    ------
+    InvalidInputError
+        Not an ArmRecording, planar positions (the library needs z), no actuation stream, or
+        an actuation clock that does not cover the pose clock.
+    """
+    if not isinstance(rec, ArmRecording):
+        raise InvalidInputError(f"expected an ArmRecording, got {type(rec).__name__}")
+    f = f"arms[{rec.name!r}]"
+    if rec.dim != 3:
+        raise InvalidInputError(f"{f}.position: the library needs (x, y, z) tip positions, got {rec.dim} columns")
+    js = rec.actuation
+    if js is None:
+        raise InvalidInputError(f"{f}.actuation: missing; library building needs the actuation stream (JointStream)")
+    t = np.asarray(rec.time, float)
+    if js.time is None:
+        u = np.asarray(js.values, float)
+    else:
+        ta = np.asarray(js.time, float)
+        if len(ta) < 2 or ta[0] > t[0] + 1e-9 or ta[-1] < t[-1] - 1e-9:
+            raise InvalidInputError(f"{f}.actuation.time: covers [{ta[0]:.3f}, {ta[-1]:.3f}] s, "
+                                    f"not the pose clock [{t[0]:.3f}, {t[-1]:.3f}] s")
+        u = np.column_stack([np.interp(t, ta, js.values[:, c]) for c in range(js.n_joints)])
+    return t, np.asarray(rec.position, float), u
 
 
 @dataclass
@@ -151,12 +185,44 @@ class PrimitiveLibrary:
 
     # -- building -------------------------------------------------------------------------------
     @classmethod
+    def from_recordings(cls, recordings: Sequence[ArmRecording], workspace_lo: np.ndarray,
+                        workspace_hi: np.ndarray, **kwargs: Any) -> PrimitiveLibrary:
+        """Build the library from directed demonstrations recorded as
+        ``ArmRecording(time, position (k, 3), actuation=JointStream(...))``.
+
+        The actuation names and units come from the recordings' streams (all must agree);
+        ``kwargs`` are those of :meth:`fit`.
+
+        Raises
+        ------
+        InvalidInputError
+            No recordings, a recording without actuation, or streams whose joint names or units
+            differ (the message names the recording).
+        """
+        if not recordings:
+            raise InvalidInputError("from_recordings needs at least one ArmRecording")
+        arrays = [recording_arrays(r) for r in recordings]
+        first = recordings[0].actuation
+        for i, r in enumerate(recordings):
+            if r.actuation.names != first.names or r.actuation.units != first.units:
+                raise InvalidInputError(
+                    f"recordings[{i}] (arms[{r.name!r}]).actuation: joints {list(r.actuation.names)} "
+                    f"[{', '.join(r.actuation.units)}] differ from recordings[0]'s {list(first.names)} "
+                    f"[{', '.join(first.units)}]")
+        kwargs.setdefault("actuation_names", first.names)
+        kwargs.setdefault("actuation_units", first.units)
+        return cls.fit([a[0] for a in arrays], [a[1] for a in arrays], [a[2] for a in arrays],
+                       workspace_lo, workspace_hi, **kwargs)
+
+    @classmethod
     def fit(cls, times: Sequence[np.ndarray], positions: Sequence[np.ndarray], actuations: Sequence[np.ndarray],
             workspace_lo: np.ndarray, workspace_hi: np.ndarray, *, group_tol_m: float = 0.01,
             n_basis: int = 12, cov_reg: float = 1e-8, ik_features: int = 100,
             ik_lengthscale_m: float = 0.06, ik_noise: float = 2e-4, z_noise: float = 5e-4, seed: int = 0,
             actuation_names: Sequence[str] = (), actuation_units: Sequence[str] = ()) -> PrimitiveLibrary:
         """Group the directed demonstrations, train the grid and the two I-SSGPR models.
+
+        Plain arrays; :meth:`from_recordings` takes recordings with actuation streams.
 
         Parameters
         ----------
