@@ -155,3 +155,26 @@ def test_library_from_recordings_with_actuation_streams(small):
                                                                    ("m",) * 6))
     with pytest.raises(InvalidInputError, match=r"recordings\[1\].*differ"):
         PrimitiveLibrary.from_recordings([r, other], lo, hi)
+
+
+def test_conditioning_between_lines_keeps_the_primitives_direction(small):
+    """Conditioned through points anywhere in W_sub (up to half the line spacing from the nearest
+    primitive, 4 cm for this 3-line library), every direction's primitive still moves along its
+    direction at the point: the composition's g_n stay usable (the cause of trajectory 3's
+    infeasible CP12 with the old cov_reg 1e-8, which gave up to 110 deg on the full library)."""
+    from skilltransfer.primitives import DIRECTIONS, ViaPoint
+
+    _, lib = small
+    rng = np.random.default_rng(4)
+    xy = rng.uniform(0.8 * lib.workspace_lo, 0.8 * lib.workspace_hi, (25, 2))
+    axes = {"x+": (1, 0), "x-": (-1, 0), "y+": (0, 1), "y-": (0, -1)}
+    worst = 0.0
+    for p in np.column_stack([xy, lib.z_for(xy)]):
+        for d in DIRECTIONS:
+            prim, z, _ = lib.nearest(d, p[:2])
+            pm, z = prim.promp, float(np.clip(z, 0.02, 0.98))
+            vias = [ViaPoint(0.0, pm.mean(0.0)[0, :3], (0, 1, 2)), ViaPoint(1.0, pm.mean(1.0)[0, :3], (0, 1, 2)),
+                    ViaPoint(z, p, (0, 1, 2))]
+            v = pm.condition_points(vias).mean(z, 1)[0, :2]
+            worst = max(worst, np.degrees(np.arccos(np.dot(v, axes[d]) / np.linalg.norm(v))))
+    assert worst < 30.0

@@ -78,7 +78,8 @@ def run_lasa(args: argparse.Namespace) -> int:
     out = {"dataset": "lasa", "shape": args.shape, "method": args.method, **summary}
     atomic_write_text(args.out, json.dumps(out, indent=1))
     m = summary["mean"]
-    print(f"mean: rmse {m['rmse_m'] * 1e3:.2f} mm, dtw {m['dtw_m'] * 1e3:.1f} mm, "
+    print(f"mean: rmse {m['rmse_m'] * 1e3:.2f} mm ({m['rmse_pct_of_size']:.2f} % of the "
+          f"demonstrations' size, mean {m['extent_m'] * 1e3:.1f} mm), dtw {m['dtw_m'] * 1e3:.1f} mm, "
           f"swept area {m['swept_area_m2'] * 1e6:.1f} mm^2", file=sys.stderr)
     if args.plot:
         from ..fluid import Instantiation

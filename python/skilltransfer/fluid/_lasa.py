@@ -8,7 +8,7 @@ import numpy as np
 
 from ..metrics import dtw_distance, resample_by_time, rmse, swept_error_area
 
-__all__ = ["reproduction_metrics", "reproduce_shape", "fluid_method"]
+__all__ = ["reproduction_metrics", "reproduce_shape", "fluid_method", "extent"]
 
 #: A reproduction method: (position (n, 2) [m], time (n,) [s]) -> an object with ``.time`` (k,),
 #: ``.position`` (k, 2) and ``.metrics`` (dict, may be empty).
@@ -20,6 +20,18 @@ def fluid_method(position: np.ndarray, time: np.ndarray, **kwargs: Any):
     from ._instantiate import instantiate_primitive
 
     return instantiate_primitive(position, time, **kwargs)
+
+
+def extent(position: np.ndarray) -> float:
+    """Size of a demonstration: the larger side of its planar bounding box [m].
+
+    The unit of ``rmse_pct_of_size`` in :func:`reproduce_shape` (the "extent" column of
+    docs/fluid.md), the same for every method. Per demonstration, not the bounding box of all
+    of a shape's demonstrations: the Multi_Models shapes start their 7 demonstrations at
+    different places, and their union is about twice the size of any one movement.
+    """
+    p = np.asarray(position, dtype=float)[:, :2]
+    return float(np.max(p.max(axis=0) - p.min(axis=0)))
 
 
 def reproduction_metrics(demo_time: np.ndarray, demo_pos: np.ndarray, time: np.ndarray,
@@ -50,7 +62,9 @@ def reproduce_shape(demos: list, method: Method, *, progress: Callable[[str], No
     Returns
     -------
     summary : dict
-        ``demonstrations`` (one dict per demonstration) and ``mean`` over them.
+        ``demonstrations`` (one dict per demonstration) and ``mean`` over them; every row has
+        ``extent_m`` (:func:`extent` of the demonstration) and ``rmse_pct_of_size`` (its RMSE in %
+        of that), so the mean is the shape's mean RMSE in % of the size of its movements.
     results : list
         What the method returned, per demonstration.
     """
@@ -59,6 +73,8 @@ def reproduce_shape(demos: list, method: Method, *, progress: Callable[[str], No
         arm = demo.arms["hand"]
         res = method(arm.position, arm.time)
         row: dict[str, Any] = {"index": k, **reproduction_metrics(arm.time, arm.position, res.time, res.position)}
+        row["extent_m"] = extent(arm.position)
+        row["rmse_pct_of_size"] = 100.0 * row["rmse_m"] / row["extent_m"]
         for key, val in getattr(res, "metrics", {}).items():
             if isinstance(val, (bool, int, float, np.floating, np.integer)):
                 row[key] = val.item() if hasattr(val, "item") else val

@@ -65,6 +65,10 @@ class SoftArmScenario:
     online_every: int = 1  # update the models every k control ticks
     refresh_ik: bool = False  # re-read IK(p_i) of the active points every tick (see execute_plan)
     ik_features: int = 100
+    # Isotropic term of the primitives' weight covariance [m^2] (PrimitiveLibrary.fit): lets a
+    # primitive pass through a point between the library's lines without distortion (see
+    # PrimitiveLibrary.fit; chosen on the library alone, docs/promp.md).
+    promp_cov_reg: float = 1e-6
     seed: int = 7
 
     def arm(self, loose: bool) -> SoftArm:
@@ -113,7 +117,8 @@ def build_library(scn: SoftArmScenario, progress: Callable[[str], None] | None =
         progress(f"library: {len(demos)} directed demonstrations generated")
     spacing = (scn.workspace_hi_m[0] - scn.workspace_lo_m[0]) / max(scn.n_lines - 1, 1)
     lib = PrimitiveLibrary.from_recordings(demos, np.asarray(scn.workspace_lo_m), np.asarray(scn.workspace_hi_m),
-                                           group_tol_m=0.3 * spacing, ik_features=scn.ik_features, seed=scn.seed)
+                                           group_tol_m=0.3 * spacing, ik_features=scn.ik_features, seed=scn.seed,
+                                           cov_reg=scn.promp_cov_reg)
     lib.info.update({"scenario": "soft arm (PCC, two modules, three tendons each), taut cables"})
     if progress:
         progress(f"library: {len(lib.primitives)} primitives, I-SSGPR with {scn.ik_features} features")

@@ -1,24 +1,65 @@
 """ProMP reproduction of LASA shapes, leave one demonstration out.
 
-For each held-out demonstration a planar ProMP is trained on the other six (phase = normalised
-time), conditioned exactly on the held-out start (phase 0) and goal (phase 1), and its mean is
-played over the held-out demonstration's duration (temporal scaling: the duration is a task
-parameter like start and goal; its speed profile is not used). Measured over the 30 shapes
-(docs/promp.md): mean RMSE 5.8 % of the shape's size; with cov_reg = 1e-9 it was 7.9 %, and
-10.8 % when also played over the training demonstrations' mean duration.
+For each held-out demonstration a planar ProMP (phase = normalised time) is trained on the other
+six, conditioned exactly on the held-out start (phase 0) and goal (phase 1) and, optionally, on
+its start velocity (the mean velocity over the first ``start_window_s``: the state a robot
+observes when it starts), and its mean is played over the held-out duration (temporal scaling:
+the duration is a task parameter like start and goal; the held-out speed profile is not used).
+
+The number of basis functions, the covariance regulariser and whether to condition on the start
+velocity are chosen per fold by an inner leave-one-out on the six training demonstrations only
+(train on five, reproduce the sixth from its start, goal and duration, time-aligned RMSE); the
+held-out demonstration never takes part in the choice.
+
+Why phase = normalised time and not an aligned phase: the score (time-aligned RMSE, shared with
+the fluid method, :func:`skilltransfer.fluid._lasa.reproduction_metrics`) compares positions at
+equal times, and the mean of the demonstrations at equal normalised time is what minimises the
+expected squared error when the held-out timing is unknown. Arc-length phase with the mean time
+law was measured at the same 5.8 % of the shape size (docs/promp.md), so it is not used.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import itertools
+from dataclasses import asdict, dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..metrics import rmse
 from ..primitives import ProMP, ViaPoint
 
-__all__ = ["ProMPReproduction", "promp_lasa_method", "shape_size"]
+__all__ = ["LasaProMPConfig", "DEFAULT_GRID", "ProMPReproduction", "promp_lasa_method", "select_config"]
+
+
+@dataclass(frozen=True)
+class LasaProMPConfig:
+    """Settings of one planar ProMP reproduction.
+
+    Attributes
+    ----------
+    n_basis : int
+        Basis functions per dimension.
+    cov_reg : float
+        Added to the diagonal of the weight covariance [m^2] (the prior's freedom to deform
+        between demonstrations when conditioned on a start and goal they do not share).
+    start_velocity : bool
+        Also condition on the start velocity.
+    start_window_s : float
+        Window over which the start velocity is measured [s].
+    """
+
+    n_basis: int = 25
+    cov_reg: float = 1e-5
+    start_velocity: bool = True
+    start_window_s: float = 0.1
+
+
+#: Candidates of the inner leave-one-out (3 x 3 x 2).
+DEFAULT_GRID: tuple[LasaProMPConfig, ...] = tuple(
+    LasaProMPConfig(nb, reg, sv) for nb, reg, sv in itertools.product((15, 25, 40), (2e-6, 1e-5, 5e-5),
+                                                                        (False, True)))
 
 
 @dataclass
@@ -30,23 +71,105 @@ class ProMPReproduction:
     metrics: dict[str, Any] = field(default_factory=dict)
 
 
-def shape_size(demos: Sequence[Any]) -> float:
-    """Size of a LASA shape: the larger side of the bounding box of all its demonstrations [m]."""
-    P = np.vstack([d.arms["hand"].position[:, :2] for d in demos])
-    return float(np.max(P.max(axis=0) - P.min(axis=0)))
+def _start_velocity(time: np.ndarray, position: np.ndarray, window_s: float) -> tuple[float, np.ndarray]:
+    """Time [s] at the middle of the first ``window_s`` and the mean velocity over it [m/s]."""
+    t = np.asarray(time, float) - float(time[0])
+    k = max(int(np.searchsorted(t, window_s)), 1)
+    k = min(k, len(t) - 1)
+    return 0.5 * t[k], (position[k, :2] - position[0, :2]) / t[k]
 
 
-def promp_lasa_method(demos: Sequence[Any], n_basis: int = 25, rate_hz: float = 150.0, cov_reg: float = 1e-5,
-                      use_duration: bool = True) -> Callable[[np.ndarray, np.ndarray], ProMPReproduction]:
+class _Weights:
+    """Per-demonstration ridge weights for each basis size, computed once per shape.
+
+    The weights of a demonstration do not depend on which others it is trained with or on the
+    covariance regulariser, so the 7 x 6 inner folds x the grid reuse them (the search is ~50x
+    faster than refitting every fold).
+    """
+
+    def __init__(self, arms: Sequence[Any]) -> None:
+        self.arms = list(arms)
+        self._w: dict[int, np.ndarray] = {}
+
+    def weights(self, n_basis: int) -> np.ndarray:
+        if n_basis not in self._w:
+            pm = ProMP(2, n_basis=n_basis)
+            self._w[n_basis] = np.stack([pm.weights(a.position[:, :2], a.time) for a in self.arms])
+        return self._w[n_basis]
+
+    def promp(self, members: Sequence[int], config: LasaProMPConfig, duration_s: float) -> ProMP:
+        """The ProMP of ``ProMP.fit`` on the member demonstrations, at ``duration_s``."""
+        W = self.weights(config.n_basis)[list(members)]
+        cov = np.atleast_2d(np.cov(W.T, ddof=0)) + config.cov_reg * np.eye(W.shape[1])
+        return ProMP(2, n_basis=config.n_basis, cov_reg=config.cov_reg).from_weight_distribution(
+            W.mean(axis=0), cov, duration_s)
+
+    def reproduce(self, members: Sequence[int], held: int, config: LasaProMPConfig,
+                  t_out: np.ndarray | None = None) -> np.ndarray:
+        """Reproduction of demonstration ``held`` from ``members``: conditioned on its start, goal
+        and (if configured) start velocity, played over its duration, at ``t_out`` (default its
+        own time stamps); shape (k, 2)."""
+        a = self.arms[held]
+        t = np.asarray(a.time, float) - float(a.time[0])
+        duration = float(t[-1])
+        pm = self.promp(members, config, duration)
+        vias = [ViaPoint(0.0, a.position[0, :2]), ViaPoint(1.0, a.position[-1, :2])]
+        if config.start_velocity:
+            tv, v0 = _start_velocity(a.time, a.position, config.start_window_s)
+            vias.append(ViaPoint(float(tv / duration), v0, derivative=1))
+        t_out = t if t_out is None else np.asarray(t_out, float)
+        return pm.condition_points(vias).mean(np.clip(t_out / duration, 0.0, 1.0))
+
+    def inner_loo_rmse(self, members: Sequence[int], config: LasaProMPConfig) -> float:
+        """Mean time-aligned RMSE [m] of leaving each member out in turn (the others train)."""
+        errs = [rmse(self.reproduce([j for j in members if j != k], k, config), self.arms[k].position[:, :2])
+                for k in members]
+        return float(np.mean(errs))
+
+
+def select_config(train: Sequence[Any], grid: Sequence[LasaProMPConfig] = DEFAULT_GRID
+                  ) -> tuple[LasaProMPConfig, list[float]]:
+    """The candidate with the smallest inner leave-one-out RMSE on ``train`` (ArmRecordings;
+    ties: the first), and every candidate's score [m]."""
+    if len(train) < 3:
+        raise InvalidInputError(f"inner leave-one-out needs >= 3 training demonstrations, got {len(train)}")
+    if not grid:
+        raise InvalidInputError("select_config: the grid of candidates is empty")
+    cache = _Weights(train)
+    members = list(range(len(train)))
+    scores = [cache.inner_loo_rmse(members, c) for c in grid]
+    return grid[int(np.argmin(scores))], scores
+
+
+def promp_lasa_method(demos: Sequence[Any], rate_hz: float = 150.0,
+                      grid: Sequence[LasaProMPConfig] | None = DEFAULT_GRID,
+                      config: LasaProMPConfig | None = None) -> Callable[[np.ndarray, np.ndarray], ProMPReproduction]:
     """A reproduction method for :func:`skilltransfer.fluid._lasa.reproduce_shape`.
 
     The returned callable recognises which demonstration it is given (by its positions) and
     trains on the others.
+
+    Parameters
+    ----------
+    demos : sequence of Demonstration
+        The shape's demonstrations (arm ``hand``).
+    rate_hz : float
+        Output rate of the reproduction.
+    grid : sequence of LasaProMPConfig or None
+        Candidates chosen per fold by inner leave-one-out on the training demonstrations; None
+        uses ``config`` as given.
+    config : LasaProMPConfig, optional
+        The fixed setting when ``grid`` is None (default :class:`LasaProMPConfig`).
     """
     arms = [d.arms["hand"] for d in demos]
     if len(arms) < 2:
         raise InvalidInputError(f"leave-one-out needs >= 2 demonstrations, got {len(arms)}")
-    size = shape_size(demos)
+    if not rate_hz > 0:
+        raise InvalidInputError(f"rate_hz must be > 0, got {rate_hz!r}")
+    fixed = config or LasaProMPConfig()
+    if grid is not None and len(grid) and len(arms) < 4:
+        raise InvalidInputError(f"inner leave-one-out needs >= 4 demonstrations (3 to train), got {len(arms)}")
+    cache = _Weights(arms)
 
     def method(position: np.ndarray, time: np.ndarray) -> ProMPReproduction:
         held = [k for k, a in enumerate(arms) if a.position.shape == np.shape(position)
@@ -54,17 +177,20 @@ def promp_lasa_method(demos: Sequence[Any], n_basis: int = 25, rate_hz: float = 
         if not held:
             raise InvalidInputError("promp: the demonstration to reproduce is not one of the shape's")
         k = held[0]
-        train = [a for j, a in enumerate(arms) if j != k]
-        pm = ProMP(2, n_basis=n_basis, cov_reg=cov_reg).fit([a.position[:, :2] for a in train],
-                                                           [a.time for a in train])
-        start, goal = np.asarray(position)[0, :2], np.asarray(position)[-1, :2]
-        cond = pm.condition_points([ViaPoint(0.0, start), ViaPoint(1.0, goal)])
+        members = [j for j in range(len(arms)) if j != k]
+        if grid:  # inner leave-one-out on the training demonstrations only
+            scores = [cache.inner_loo_rmse(members, c) for c in grid]
+            cfg = grid[int(np.argmin(scores))]
+        else:
+            cfg = fixed
         tt = np.asarray(time, dtype=float)
-        duration = float(tt[-1] - tt[0]) if use_duration else pm.duration_
+        duration = float(tt[-1] - tt[0])
         t = np.arange(0.0, duration + 1e-9, 1.0 / rate_hz)
         if duration - t[-1] > 1e-9:  # end exactly at the goal
             t = np.append(t, duration)
-        pos = cond.mean(t / duration)
-        return ProMPReproduction(t, pos, {"held_out": k, "shape_size_m": size})
+        pos = cache.reproduce(members, k, cfg, t)
+        info = {"held_out": k, **{key: (float(v) if isinstance(v, bool) else v)
+                                                      for key, v in asdict(cfg).items()}}
+        return ProMPReproduction(t, pos, info)
 
     return method

@@ -217,7 +217,7 @@ class PrimitiveLibrary:
     @classmethod
     def fit(cls, times: Sequence[np.ndarray], positions: Sequence[np.ndarray], actuations: Sequence[np.ndarray],
             workspace_lo: np.ndarray, workspace_hi: np.ndarray, *, group_tol_m: float = 0.01,
-            n_basis: int = 12, cov_reg: float = 1e-8, ik_features: int = 100,
+            n_basis: int = 12, cov_reg: float = 1e-6, ik_features: int = 100,
             ik_lengthscale_m: float = 0.06, ik_noise: float = 2e-4, z_noise: float = 5e-4, seed: int = 0,
             actuation_names: Sequence[str] = (), actuation_units: Sequence[str] = ()) -> PrimitiveLibrary:
         """Group the directed demonstrations, train the grid and the two I-SSGPR models.
@@ -232,7 +232,15 @@ class PrimitiveLibrary:
             Corners of W_sub [m].
         group_tol_m : float
             Cross-coordinate tolerance of a class [m].
-        n_basis, cov_reg : ProMP parameters.
+        n_basis, cov_reg : ProMP parameters. ``cov_reg`` [m^2, and actuation units^2] is the
+            isotropic part of each primitive's weight covariance. The composition conditions a
+            primitive through points up to half the line spacing (2 cm) away from its mean path,
+            while its demonstrations scatter by ~2 mm: with a tiny isotropic part (1e-8) the
+            update explains the offset through the few demonstrated directions of variation,
+            extrapolated tenfold, and the primitive's shape breaks (at trajectory 3's CP12 the
+            x+ primitive stalled, x-velocity -0.06 instead of +6.9 cm/s, and the LP was
+            infeasible). 1e-6 (weight std 1 mm) keeps conditioned velocities along the
+            primitive's direction (docs/promp.md).
         ik_features, ik_lengthscale_m, ik_noise, z_noise : I-SSGPR parameters (noise in output
             units: actuation and metres).
         """
