@@ -7,9 +7,9 @@ observes when it starts), and its mean is played over the held-out duration (tem
 the duration is a task parameter like start and goal; the held-out speed profile is not used).
 
 The number of basis functions, the covariance regulariser and whether to condition on the start
-velocity are chosen per fold by an inner leave-one-out on the six training demonstrations only
-(train on five, reproduce the sixth from its start, goal and duration, time-aligned RMSE); the
-held-out demonstration never takes part in the choice.
+velocity are global settings (:data:`DEFAULT_CONFIG`), chosen without the shape they are scored
+on (:func:`leave_one_shape_out`: the best of :data:`DEFAULT_GRID` over the other 29 shapes); a
+per-fold inner leave-one-out on the six training demonstrations is available (``grid``).
 
 Why phase = normalised time and not an aligned phase: the score (time-aligned RMSE, shared with
 the fluid method, :func:`skilltransfer.fluid._lasa.reproduction_metrics`) compares positions at
@@ -27,10 +27,12 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ..errors import InvalidInputError
+from ..fluid._lasa import extent
 from ..metrics import rmse
 from ..primitives import ProMP, ViaPoint
 
-__all__ = ["LasaProMPConfig", "DEFAULT_GRID", "ProMPReproduction", "promp_lasa_method", "select_config"]
+__all__ = ["LasaProMPConfig", "DEFAULT_CONFIG", "DEFAULT_GRID", "ProMPReproduction", "leave_one_shape_out",
+           "loo_scores", "promp_lasa_method", "select_config"]
 
 
 @dataclass(frozen=True)
@@ -56,10 +58,16 @@ class LasaProMPConfig:
     start_window_s: float = 0.1
 
 
-#: Candidates of the inner leave-one-out (3 x 3 x 2).
+#: Candidates (4 basis sizes x 5 regularisers x start velocity off/on).
 DEFAULT_GRID: tuple[LasaProMPConfig, ...] = tuple(
-    LasaProMPConfig(nb, reg, sv) for nb, reg, sv in itertools.product((15, 25, 40), (2e-6, 1e-5, 5e-5),
+    LasaProMPConfig(nb, reg, sv) for nb, reg, sv in itertools.product((10, 15, 25, 40), (1e-6, 3e-6, 1e-5, 3e-5, 1e-4),
                                                                         (False, True)))
+
+#: The default: the candidate of :data:`DEFAULT_GRID` with the smallest mean leave-one-out error
+#: over the 30 LASA shapes. For the figures in docs/promp.md every shape uses the candidate
+#: chosen on the other 29 (:func:`leave_one_shape_out`), so no shape is scored with a setting
+#: chosen on it; the choice was this one for most shapes.
+DEFAULT_CONFIG = LasaProMPConfig(25, 1e-5, True)
 
 
 @dataclass
@@ -141,8 +149,31 @@ def select_config(train: Sequence[Any], grid: Sequence[LasaProMPConfig] = DEFAUL
     return grid[int(np.argmin(scores))], scores
 
 
+def loo_scores(demos: Sequence[Any], grid: Sequence[LasaProMPConfig] = DEFAULT_GRID) -> np.ndarray:
+    """Mean leave-one-demonstration-out RMSE of a shape in % of each demonstration's extent
+    (the ``rmse_pct_of_size`` of ``reproduce lasa``), per candidate; shape (len(grid),)."""
+    arms = [d.arms["hand"] for d in demos]
+    cache = _Weights(arms)
+    n = len(arms)
+    out = np.empty(len(grid))
+    for j, cfg in enumerate(grid):
+        out[j] = np.mean([100.0 * rmse(cache.reproduce([m for m in range(n) if m != k], k, cfg), arms[k].position[:, :2])
+                          / extent(arms[k].position) for k in range(n)])
+    return out
+
+
+def leave_one_shape_out(scores: np.ndarray) -> np.ndarray:
+    """For each shape (row of ``scores``, shapes x candidates) the candidate with the smallest
+    mean score over the other shapes: global settings chosen without the shape they are scored
+    on, as they would be for a shape we do not have. Returns the indices, shape (n_shapes,)."""
+    S = np.asarray(scores, dtype=float)
+    if S.ndim != 2 or S.shape[0] < 2:
+        raise InvalidInputError(f"leave_one_shape_out needs (>= 2 shapes, candidates) scores, got {S.shape}")
+    return np.array([int(np.argmin(np.delete(S, i, axis=0).mean(axis=0))) for i in range(S.shape[0])])
+
+
 def promp_lasa_method(demos: Sequence[Any], rate_hz: float = 150.0,
-                      grid: Sequence[LasaProMPConfig] | None = DEFAULT_GRID,
+                      grid: Sequence[LasaProMPConfig] | None = None,
                       config: LasaProMPConfig | None = None) -> Callable[[np.ndarray, np.ndarray], ProMPReproduction]:
     """A reproduction method for :func:`skilltransfer.fluid._lasa.reproduce_shape`.
 
@@ -156,17 +187,18 @@ def promp_lasa_method(demos: Sequence[Any], rate_hz: float = 150.0,
     rate_hz : float
         Output rate of the reproduction.
     grid : sequence of LasaProMPConfig or None
-        Candidates chosen per fold by inner leave-one-out on the training demonstrations; None
-        uses ``config`` as given.
+        If given, the setting is chosen per fold by inner leave-one-out on the six training
+        demonstrations (measured no better than the fixed default over the 30 shapes, 6.85 %
+        against 6.67 %: five demonstrations per inner fold make the choice noisy).
     config : LasaProMPConfig, optional
-        The fixed setting when ``grid`` is None (default :class:`LasaProMPConfig`).
+        The setting when ``grid`` is None (default :data:`DEFAULT_CONFIG`).
     """
     arms = [d.arms["hand"] for d in demos]
     if len(arms) < 2:
         raise InvalidInputError(f"leave-one-out needs >= 2 demonstrations, got {len(arms)}")
     if not rate_hz > 0:
         raise InvalidInputError(f"rate_hz must be > 0, got {rate_hz!r}")
-    fixed = config or LasaProMPConfig()
+    fixed = config or DEFAULT_CONFIG
     if grid is not None and len(grid) and len(arms) < 4:
         raise InvalidInputError(f"inner leave-one-out needs >= 4 demonstrations (3 to train), got {len(arms)}")
     cache = _Weights(arms)
