@@ -33,7 +33,8 @@ def _promp_factory(args: argparse.Namespace) -> Callable[..., Any]:
 
 METHODS: dict[str, tuple[str, Callable[[argparse.Namespace], Callable[..., Any]]]] = {
     "fluid": ("fluid-simulation instantiation (MAC solver, stirring, outflow)", _fluid_factory),
-    "promp": ("ProMP trained on the other six demonstrations, conditioned on start and goal", _promp_factory),
+    "promp": ("ProMP trained on the other six demonstrations, conditioned on start, goal, start "
+              "velocity and duration", _promp_factory),
 }
 
 

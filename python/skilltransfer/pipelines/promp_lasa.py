@@ -15,7 +15,7 @@ Why phase = normalised time and not an aligned phase: the score (time-aligned RM
 the fluid method, :func:`skilltransfer.fluid._lasa.reproduction_metrics`) compares positions at
 equal times, and the mean of the demonstrations at equal normalised time is what minimises the
 expected squared error when the held-out timing is unknown. Arc-length phase with the mean time
-law was measured at the same 5.8 % of the shape size (docs/promp.md), so it is not used.
+law was measured at the same error as normalised time (docs/promp.md), so it is not used.
 """
 
 from __future__ import annotations
@@ -188,8 +188,8 @@ def promp_lasa_method(demos: Sequence[Any], rate_hz: float = 150.0,
         Output rate of the reproduction.
     grid : sequence of LasaProMPConfig or None
         If given, the setting is chosen per fold by inner leave-one-out on the six training
-        demonstrations (measured no better than the fixed default over the 30 shapes, 6.85 %
-        against 6.67 %: five demonstrations per inner fold make the choice noisy).
+        demonstrations (measured no better over the 30 shapes than the global settings, 6.85 %
+        against 6.74 % of the extent: five demonstrations per inner fold make the choice noisy).
     config : LasaProMPConfig, optional
         The setting when ``grid`` is None (default :data:`DEFAULT_CONFIG`).
     """
