@@ -38,7 +38,7 @@ from ._forward import ModelBank
 from ._library import TaskLibrary
 from ._resample import resample_to_count
 from ._segment_online import OnlineSegmenter
-from ._tick import closest_setpoint, make_resampler, make_windowed_forward, resolve_backend
+from ._tick import closest_function, make_resampler, make_windowed_forward, resolve_backend
 
 __all__ = ["RecognitionState", "StateChange", "TaskRecognizer", "score_segment"]
 
@@ -131,6 +131,7 @@ class TaskRecognizer:
         self.end_progress = float(end_progress)
         self.evidence_margin = float(evidence_margin)
         self.backend = resolve_backend(backend)
+        self._closest = closest_function(self.backend)
         self._seg_args = (min_speed_m_s, min_path_length_m, min_samples, smoothing_samples)
         # One bank of every primitive's position model (all tasks), in library order.
         self._index: list[tuple[str, int]] = []
@@ -247,7 +248,7 @@ class TaskRecognizer:
         sps = self._setpoints(self.task, i)
         if i == self.primitive:
             n = len(sps.positions)
-            self._progress = closest_setpoint(sps.positions, x, self.backend)[0] / max(n - 1, 1)
+            self._progress = self._closest(sps.positions, x)[0] / max(n - 1, 1)
         prev = self._prev.get(arm)
         v = np.zeros(3) if prev is None or t_s <= prev[0] else (x - prev[1]) / (t_s - prev[0])
         law = self._laws.get(arm)

@@ -87,7 +87,8 @@ class OnlineSegmenter:
     def push(self, t_s: float, position: np.ndarray) -> list[SegmentEvent]:
         """Feed sample ``n`` (time [s], position (3,) [m]); returns the events it causes."""
         # Plain floats: numpy's per-call overhead on 3-vectors would dominate a 1 kHz tick.
-        x = tuple(np.asarray(position, dtype=float).reshape(3).tolist())
+        x = tuple((position if type(position) is np.ndarray and position.dtype == np.float64
+                   else np.asarray(position, dtype=float)).reshape(3).tolist())
         self._t.append(float(t_s))
         self._x.append(x)
         self._n += 1

@@ -22,7 +22,7 @@ from ._forward import ModelBank, WindowedForward
 from ._resample import OnlineResampler
 
 __all__ = ["BACKENDS", "core_recognition", "make_resampler", "make_windowed_forward", "closest_setpoint",
-           "resolve_backend"]
+           "closest_function", "resolve_backend"]
 
 BACKENDS = ("auto", "cpp", "python")
 
@@ -66,12 +66,20 @@ def make_windowed_forward(bank: ModelBank, window: int = 2, backend: str = "auto
     return WindowedForward(bank, window)
 
 
-def closest_setpoint(positions: np.ndarray, x: np.ndarray, backend: str = "auto") -> tuple[int, float]:
-    """Eqs. (12)-(14): index of the setpoint (m, 3) closest to ``x`` (first on ties) and its
-    squared distance."""
-    if resolve_backend(backend) == "cpp":
-        return _core.closest_setpoint(positions, x)
+def _closest_python(positions: np.ndarray, x: np.ndarray) -> tuple[int, float]:
     d = positions - x
     dd = np.einsum("ij,ij->i", d, d)
     i = int(np.argmin(dd))
     return i, float(dd[i])
+
+
+def closest_function(backend: str = "auto"):
+    """The closest-setpoint search of ``backend`` as a plain callable ``f(positions, x)`` (for
+    per-tick callers: no backend dispatch per call)."""
+    return _core.closest_setpoint if resolve_backend(backend) == "cpp" else _closest_python
+
+
+def closest_setpoint(positions: np.ndarray, x: np.ndarray, backend: str = "auto") -> tuple[int, float]:
+    """Eqs. (12)-(14): index of the setpoint (m, 3) closest to ``x`` (first on ties) and its
+    squared distance."""
+    return closest_function(backend)(positions, x)

@@ -16,7 +16,6 @@ from scipy.spatial import cKDTree
 
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import GuidanceLaw, SetpointSet, saturate
-from skilltransfer.recognition import closest_setpoint
 from skilltransfer.recognition._tick import core_recognition
 from skilltransfer.validation import check_array, check_positive
 
@@ -71,7 +70,7 @@ class ProportionalGuidance(GuidanceLaw):
             raise InvalidInputError(f"position: expected shape (3,), got {x.shape}")
         tree = self._index(setpoints)
         if tree is None:
-            i = closest_setpoint(setpoints.positions, x, "cpp")[0]  # rejects non-finite x
+            i = core_recognition().closest_setpoint(setpoints.positions, x)[0]  # rejects non-finite x
         else:
             if not np.isfinite(x).all():
                 raise InvalidInputError("position: expected finite numbers")
