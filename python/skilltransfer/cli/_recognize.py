@@ -2,7 +2,9 @@
 
 ``recognize train --task NAME DEMO... --out LIB`` adds task NAME to library LIB (creating it,
 or replacing that task); ``recognize classify LIB DEMO --json [--online]`` prints
-``{"task": ..., "loglik": {...}}`` (plus ``"identified_at_s"`` when replayed online).
+``{"task": ..., "loglik": {...}}`` (plus ``"identified_at_s"`` when replayed online);
+``recognize loso DATA --out DIR`` runs the leave-one-surgeon-out JIGSAWS evaluation as a
+campaign (one run per held-out surgeon, local pool or Ray).
 """
 
 from __future__ import annotations
@@ -33,6 +35,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--online", action="store_true", help="replay through the windowed state machine")
     c.add_argument("--recognizer", default="chmm")
     c.set_defaults(func=classify)
+    lo = sp.add_parser("loso", help="leave-one-surgeon-out evaluation on JIGSAWS kinematics (a campaign)")
+    lo.add_argument("data", type=pathlib.Path, help="unpacked JIGSAWS folder, or one with the *.tar.xz archives")
+    lo.add_argument("--out", type=pathlib.Path, required=True, help="output folder (report.json, online.png, campaign/)")
+    lo.add_argument("--surgeons", nargs="+", default=None, help="surgeons to hold out (default: all)")
+    lo.add_argument("--offline", action="store_true", help="whole trials only (no online replay)")
+    lo.add_argument("--no-nested", action="store_true",
+                    help="use the recognizer's decision parameters as given (no inner selection)")
+    lo.add_argument("--executor", choices=("local", "ray"), default="local")
+    lo.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
+    lo.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs (default: all cores)")
+    lo.set_defaults(func=loso)
 
 
 def _recognizer_cls(name: str):
@@ -72,3 +85,16 @@ def classify(args: argparse.Namespace) -> int:
         print(f"{args.demo}: {out['task']}" + (f" (identified at {out['identified_at_s']} s)"
                                                if args.online else ""))
     return 0
+
+
+def loso(args: argparse.Namespace) -> int:
+    from ..experiments import make_executor
+    from ..pipelines.recognition_loso import run_loso
+
+    ex = make_executor(args.executor, workers=args.workers, address=args.address)
+    rep = run_loso(args.data, args.out, surgeons=args.surgeons, online=not args.offline,
+                   nested=not args.no_nested, executor=ex)
+    keys = ("n_trials", "full_correct", "full_accuracy", "online_correct", "online_first_third",
+            "online_first_third_share", "online_fraction_median")
+    print(json.dumps({k: rep.get(k) for k in keys if k in rep}))
+    return 0 if not rep["failed"] else 1

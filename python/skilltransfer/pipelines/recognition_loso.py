@@ -1,32 +1,49 @@
-"""Leave-one-surgeon-out task recognition on JIGSAWS kinematics (CHMM recognizer).
+"""Leave-one-surgeon-out task recognition on JIGSAWS kinematics (CHMM recognizer), as a campaign.
 
-For every surgeon S of the data: train one task per JIGSAWS task (knot tying, needle passing,
-suturing) on the trials of the other surgeons, then classify each trial of S as a whole and
-online (replayed sample by sample; how early in the trial the task is identified). Writes
-``report.json`` with per-trial results, full-trial accuracy and the share of trials identified
-correctly within the first third, and ``online.png`` (identification time per trial).
+Every held-out surgeon S is one run of a :class:`skilltransfer.experiments.Campaign`
+(:func:`run_fold`): the recognizer's decision parameters (the online evidence margin and the
+per-movement evidence clip) are chosen by an inner leave-one-surgeon-out on the *training*
+surgeons only (:func:`select_decision`); then one task per JIGSAWS task (knot tying, needle
+passing, suturing) is trained on all training surgeons and each trial of S is classified as a
+whole and online (replayed sample by sample through the state machine; how early in the trial
+the task is identified). :func:`run_loso` runs the campaign (local pool or Ray), aggregates its
+journal and writes ``report.json`` (per-fold and per-trial results, full-trial accuracy, the
+share of trials identified correctly within the first third, the median identification time)
+and ``online.png``; the campaign's own files (``runs.jsonl``, ``results.csv``, ...) sit in
+``campaign/``.
 """
 
 from __future__ import annotations
 
+import functools
+import hashlib
 import json
+import math
 import pathlib
 import re
 import sys
 import tarfile
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from .._atomic import atomic_open, atomic_write_text
 from ..errors import InvalidInputError
 
-__all__ = ["JIGSAWS_TASKS", "find_trials", "run_loso"]
+__all__ = ["JIGSAWS_TASKS", "CLIP_GRID", "MARGIN_GRID", "find_trials", "loso_campaign", "run_fold",
+           "run_loso", "select_decision", "segment_evidence", "decide"]
 
 JIGSAWS_TASKS = ("Knot_Tying", "Needle_Passing", "Suturing")
 _TRIAL = re.compile(r"^(Knot_Tying|Needle_Passing|Suturing)_([A-Z])(\d{3})$")
+#: Candidate per-movement evidence clips [nats per point] of the inner selection (``None``: the
+#: raw sum of scores, the previous rule).
+CLIP_GRID: tuple[float | None, ...] = (None, 20.0, 10.0, 5.0, 2.0, 1.0)
+#: Candidate online margins [summed nats per point] of the inner selection (the previous fixed
+#: value, 20, is the largest).
+MARGIN_GRID: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0)
 
 
 def find_trials(root: str | pathlib.Path) -> dict[str, list[tuple[str, pathlib.Path]]]:
@@ -47,64 +64,263 @@ def unpack(archives: Sequence[pathlib.Path], into: pathlib.Path) -> pathlib.Path
     return into
 
 
-def run_loso(data: str | pathlib.Path, out_dir: str | pathlib.Path, *, params: dict | None = None,
-             surgeons: Sequence[str] | None = None, online: bool = True, progress: bool = True) -> dict:
-    """Leave-one-surgeon-out evaluation; ``data`` is an unpacked folder or one with ``*.tar.xz``."""
+@functools.lru_cache(maxsize=2)
+def _load(root: str) -> dict[tuple[str, str, str], Any]:
+    """(task, surgeon, trial name) -> Demonstration, for every trial under ``root`` (cached)."""
     from ..io import load_demonstration
+
+    trials = find_trials(root)
+    if not any(trials.values()):
+        raise InvalidInputError(f"{root}: no JIGSAWS kinematics found (expected */kinematics/AllGestures/*.txt)")
+    return {(t, s, p.stem): load_demonstration(p) for t, lst in trials.items() for s, p in lst}
+
+
+def _train(demos: Mapping, surgeons: Sequence[str], params: Mapping[str, Any]):
     from ..plugins import get
+
+    rec = get("recognizers", "chmm")(**params)
+    for task in JIGSAWS_TASKS:
+        train = [d for (t, s, _), d in demos.items() if t == task and s in surgeons]
+        if train:
+            rec.fit(task, train)
+    return rec
+
+
+# -- the decision rule, offline (for the inner selection) ------------------------------------
+def segment_evidence(rec, demo) -> list[tuple[float, dict[str, float]]]:
+    """Per finished movement of ``demo`` (time order): (end time into the trial [s], raw score
+    per task), as the recognizer's offline classification and online evidence see them."""
+    from ..recognition import movement_segments, score_segment
+
+    lib = rec.library_
+    frame = next(iter(lib)).frame
+    arms = rec.arms or [a for a in demo.arm_names if any(a in t.arms for t in lib)]
+    t0 = float(demo[arms[0]].time[0])
+    out = []
+    for m in movement_segments(demo, rec._segmenter(), arms, frame=frame):
+        sc = score_segment(lib, m.arm, m.points, first_only=False)
+        out.append((float(m.t_end) - t0, {k: (sc[k][0] if k in sc else -1e3) for k in lib.names}))
+    return out
+
+
+def decide(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | None,
+           margin: float) -> tuple[str | None, str | None, float | None]:
+    """Full-trial decision and online identification from per-movement scores.
+
+    Returns ``(task of the whole trial, identified task, identification time [s])`` under the
+    recognizer's rule: each movement adds, per task, its score relative to the best task of
+    that movement, bounded below by ``-clip`` (``clip=None``: the raw score); a task is
+    identified once its sum leads every other by ``margin``.
+    """
+    from ..recognition import clipped_evidence
+
+    if not evidence:
+        return None, None, None
+    names = list(evidence[0][1])
+    total = dict.fromkeys(names, 0.0)
+    ident: tuple[str | None, float | None] = (None, None)
+    for t, sc in evidence:
+        for k, v in clipped_evidence(sc, clip).items():
+            total[k] += v
+        ranked = sorted(total.values(), reverse=True)
+        lead = ranked[0] - (ranked[1] if len(ranked) > 1 else -math.inf)
+        if ident[0] is None and lead >= margin:
+            ident = (max(total, key=total.get), t)
+    return max(total, key=total.get), ident[0], ident[1]
+
+
+def select_decision(inner: Sequence[tuple[str, float, list]], *, clips: Sequence[float | None] = CLIP_GRID,
+                    margins: Sequence[float] = MARGIN_GRID) -> dict[str, Any]:
+    """Choose the clip (full-trial accuracy) and then the online margin (correct within the first
+    third) on inner-fold trials ``[(true task, duration [s], evidence), ...]``.
+
+    Ties go to the earlier entry of ``clips`` (the raw rule first) and to the *larger* margin
+    (the cautious one): the selection prefers the previous behaviour unless the inner folds
+    show a gain.
+    """
+    if not inner:
+        raise InvalidInputError("inner folds: no trials to select the decision rule on")
+    best_clip, best_full = None, -1
+    for c in clips:
+        n = sum(decide(ev, c, math.inf)[0] == y for y, _, ev in inner)
+        if n > best_full:
+            best_clip, best_full = c, n
+    best_m, best_early = None, -1
+    for m in sorted(margins, reverse=True):
+        n = 0
+        for y, dur, ev in inner:
+            _, k, t = decide(ev, best_clip, m)
+            n += int(k == y and t is not None and t <= dur / 3)
+        if n > best_early:
+            best_m, best_early = m, n
+    return {"clip": best_clip, "margin": best_m, "inner_trials": len(inner),
+            "inner_full_correct": best_full, "inner_online_first_third": best_early}
+
+
+# -- one campaign run: one held-out surgeon ---------------------------------------------------
+def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """Campaign run: hold out surgeon ``params["held_out"]`` of the trials under ``params["data"]``.
+
+    Parameters
+    ----------
+    params : dict
+        ``data`` (unpacked dataset folder), ``held_out`` (surgeon letter), ``recognizer`` (JSON
+        object of ``chmm`` recognizer parameters), ``online`` (bool), ``nested`` (bool: select
+        ``evidence_clip`` and ``evidence_margin`` by inner leave-one-surgeon-out on the training
+        surgeons; otherwise the recognizer's parameters are used as given).
+    seed : int
+        Unused by the (deterministic) recognizer; recorded by the campaign.
+
+    Returns
+    -------
+    dict
+        Flat JSON scalars: counts, accuracies, the selected decision parameters and ``trials``
+        (a JSON string of the per-trial results).
+    """
+    demos = _load(str(params["data"]))
+    held = str(params["held_out"])
+    rparams = dict(json.loads(params.get("recognizer") or "{}"))
+    online = bool(params.get("online", True))
+    surgeons = sorted({s for _, s, _ in demos})
+    if held not in surgeons:
+        raise InvalidInputError(f"held_out: surgeon {held!r} not in the data (have {surgeons})")
+    train_s = [s for s in surgeons if s != held]
+    out: dict[str, Any] = {"held_out": held}
+    if params.get("nested", True):
+        inner = []
+        for s_in in train_s:
+            rec = _train(demos, [s for s in train_s if s != s_in], rparams)
+            inner += [(t, float(d.duration), segment_evidence(rec, d))
+                      for (t, s, _), d in demos.items() if s == s_in]
+        sel = select_decision(inner)
+        rparams.update(evidence_clip=sel["clip"], evidence_margin=sel["margin"])
+        out.update({f"selected_{k}": v for k, v in sel.items()})
+    rec = _train(demos, train_s, rparams)
+    rows = []
+    for (task, s, name), d in demos.items():
+        if s != held:
+            continue
+        res = rec.classify_online(d) if online else rec.classify(d)
+        row = {"trial": name, "surgeon": s, "task": task, "predicted": res.task,
+               "correct": res.task == task, "duration_s": float(d.duration)}
+        if online:
+            row.update(identified_task=res.identified_task, identified_at_s=res.identified_at_s,
+                       identified_fraction=(None if res.identified_at_s is None
+                                            else res.identified_at_s / float(d.duration)))
+        rows.append(row)
+    out.update(_counts(rows, online))
+    out["evidence_clip"] = rec.evidence_clip
+    out["evidence_margin"] = rec.evidence_margin
+    out["trials"] = json.dumps(rows)
+    return out
+
+
+def _counts(rows: Sequence[Mapping[str, Any]], online: bool) -> dict[str, Any]:
+    n = len(rows)
+    out: dict[str, Any] = {"n_trials": n, "full_correct": sum(bool(r["correct"]) for r in rows)}
+    out["full_accuracy"] = out["full_correct"] / n if n else None
+    if online:
+        right = [r for r in rows if r["identified_task"] == r["task"]]
+        early = [r for r in right if r["identified_fraction"] is not None and r["identified_fraction"] <= 1 / 3]
+        out.update(online_correct=len(right), online_first_third=len(early),
+                   online_first_third_share=len(early) / n if n else None,
+                   online_fraction_median=(float(np.median([r["identified_fraction"] for r in right]))
+                                           if right else None))
+    return out
+
+
+def loso_campaign(data: str | pathlib.Path, *, params: Mapping[str, Any] | None = None,
+                  surgeons: Sequence[str] | None = None, online: bool = True, nested: bool = True):
+    """The campaign of one run per held-out surgeon (see :func:`run_fold`)."""
+    from ..experiments import Campaign, RunSpec
+
+    root = str(pathlib.Path(data).resolve())
+    held = list(surgeons) if surgeons else sorted({s for _, s, _ in _load(root)})
+    rjson = json.dumps(dict(params or {}), sort_keys=True)
+    runs = []
+    for s in held:
+        p = {"data": root, "held_out": s, "recognizer": rjson, "online": bool(online), "nested": bool(nested)}
+        digest = hashlib.sha1(json.dumps(p, sort_keys=True).encode()).hexdigest()[:10]
+        runs.append(RunSpec(f"loso-{s}-{digest}", p, 0))
+    return Campaign("recognition_loso", "skilltransfer.pipelines.recognition_loso:run_fold", runs,
+                    preload=("skilltransfer.pipelines.recognition_loso", "skilltransfer.recognition"))
+
+
+def run_loso(data: str | pathlib.Path, out_dir: str | pathlib.Path, *, params: dict | None = None,
+             surgeons: Sequence[str] | None = None, online: bool = True, nested: bool = True,
+             executor: Any = None, progress: bool = True) -> dict:
+    """Leave-one-surgeon-out evaluation through the campaign API.
+
+    Parameters
+    ----------
+    data : path-like
+        An unpacked dataset folder, or one holding the ``*.tar.xz`` archives (unpacked into a
+        temporary folder for the duration of the campaign).
+    out_dir : path-like
+        Gets ``report.json``, ``online.png`` and the campaign's files in ``campaign/``.
+    params : dict, optional
+        ``chmm`` recognizer parameters.
+    surgeons : sequence of str, optional
+        Surgeons to hold out (default: every surgeon of the data); training always uses all
+        the others.
+    online : bool
+        Also replay every held-out trial online.
+    nested : bool
+        Select the decision parameters by inner leave-one-surgeon-out (see :func:`run_fold`).
+    executor : LocalExecutor or RayExecutor, optional
+        Default: a local process pool on every core.
+    progress : bool
+        Progress bar on stderr.
+
+    Returns
+    -------
+    dict
+        The report (also written to ``report.json``).
+    """
+    from ..experiments import run_campaign
 
     data = pathlib.Path(data)
     tmp = None
     if list(data.glob("*.tar.xz")) and not list(data.glob("*/kinematics")):
         tmp = tempfile.TemporaryDirectory(prefix="jigsaws_")
         data = unpack(sorted(data.glob("*.tar.xz")), pathlib.Path(tmp.name))
-    trials = find_trials(data)
-    if not any(trials.values()):
-        raise InvalidInputError(f"{data}: no JIGSAWS kinematics found (expected */kinematics/AllGestures/*.txt)")
-    out = pathlib.Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    demos = {(t, s, p.stem): load_demonstration(p) for t, lst in trials.items() for s, p in lst}
-    all_s = sorted({s for _, s, _ in demos})
-    cls = get("recognizers", "chmm")
-    params = dict(params or {})
-    rows = []
-    t0 = time.perf_counter()
-    for held in (surgeons or all_s):
-        rec = cls(**params)
-        for task in JIGSAWS_TASKS:
-            train = [d for (t, s, _), d in demos.items() if t == task and s != held]
-            if train:
-                rec.fit(task, train)
-        for (task, s, name), d in demos.items():
-            if s != held:
-                continue
-            res = rec.classify_online(d) if online else rec.classify(d)
-            row = {"trial": name, "surgeon": s, "task": task, "predicted": res.task,
-                   "correct": res.task == task, "duration_s": float(d.duration)}
-            if online:
-                row.update(identified_task=res.identified_task, identified_at_s=res.identified_at_s,
-                           identified_fraction=(None if res.identified_at_s is None
-                                                else res.identified_at_s / d.duration))
-            rows.append(row)
-            if progress:
-                print(f"loso: held out {held}: {name} -> {res.task}"
-                      + (f", online {res.identified_task} at {res.identified_at_s}" if online else ""),
-                      file=sys.stderr)
-    n = len(rows)
-    report = {"job": "recognition_loso", "params": params, "surgeons": all_s, "n_trials": n,
-              "full_accuracy": sum(r["correct"] for r in rows) / n, "trials": rows,
-              "elapsed_s": time.perf_counter() - t0}
-    if online:
-        ok = [r for r in rows if r["identified_task"] == r["task"]
-              and r["identified_fraction"] is not None and r["identified_fraction"] <= 1 / 3]
-        fr = [r["identified_fraction"] for r in rows if r["identified_task"] == r["task"]]
-        report["online_within_first_third"] = len(ok) / n
-        report["online_correct"] = sum(r["identified_task"] == r["task"] for r in rows) / n
-        report["online_fraction_median"] = float(np.median(fr)) if fr else None
-        _plot(out, rows)
-    atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
-    if tmp is not None:
-        tmp.cleanup()
+    try:
+        if not any(find_trials(data).values()):
+            raise InvalidInputError(f"{data}: no JIGSAWS kinematics found (expected */kinematics/AllGestures/*.txt)")
+        out = pathlib.Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        camp = loso_campaign(data, params=params, surgeons=surgeons, online=online, nested=nested)
+        t0 = time.perf_counter()
+        res = run_campaign(camp, out / "campaign", executor=executor, progress=progress)
+        report = aggregate(res.records, params=dict(params or {}), online=online)
+        report["elapsed_s"] = time.perf_counter() - t0
+        report["executor"] = res.summary.get("executor")
+        if online and report["trials"]:
+            _plot(out, report["trials"])
+        atomic_write_text(out / "report.json", json.dumps(report, indent=1) + "\n")
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    return report
+
+
+def aggregate(records: Sequence[Mapping[str, Any]], *, params: Mapping[str, Any] | None = None,
+              online: bool = True) -> dict[str, Any]:
+    """Pool the folds of a campaign journal into one report (failed folds listed, not counted)."""
+    ok = [r for r in records if r.get("status") == "ok"]
+    rows = [row for r in ok for row in json.loads(r["trials"])]
+    keys = ("held_out", "n_trials", "full_correct", "online_correct", "online_first_third",
+            "online_fraction_median", "evidence_clip", "evidence_margin", "selected_inner_trials",
+            "selected_inner_full_correct", "selected_inner_online_first_third")
+    folds = [{k: r.get(k) for k in keys if k in r} for r in ok]
+    report: dict[str, Any] = {"job": "recognition_loso", "params": dict(params or {}),
+                              "surgeons": sorted(r["held_out"] for r in ok), "folds": folds,
+                              "failed": [{"held_out": r.get("param.held_out"), "error": r.get("error")}
+                                         for r in records if r.get("status") != "ok"]}
+    report.update(_counts(rows, online) if rows else {"n_trials": 0})
+    if online and rows:
+        report["online_within_first_third"] = report["online_first_third_share"]
+    report["trials"] = rows
     return report
 
 

@@ -13,7 +13,7 @@ from ._chmm import FitInfo, GaussianCHMM, fit_chmm, left_right_init, with_pseudo
 from ._forward import ModelBank, WindowedForward
 from ._gmr import gmr
 from ._library import FRAMES, PrimitiveModel, TaskLibrary, TaskLibraryError, TaskModel
-from ._online import RecognitionState, StateChange, TaskRecognizer, score_segment
+from ._online import RecognitionState, StateChange, TaskRecognizer, clipped_evidence, score_segment
 from ._resample import OnlineResampler, resample_equidistant, resample_to_count
 from ._segment_online import OnlineSegmenter, SegmentEvent
 from ._train import MovementSegment, default_segmenter, movement_segments, segment_features, train_task
@@ -35,6 +35,7 @@ __all__ = [
     "TaskModel",
     "TaskRecognizer",
     "WindowedForward",
+    "clipped_evidence",
     "default_segmenter",
     "fit_chmm",
     "gmr",

@@ -17,7 +17,11 @@ The state machine has the paper's three states:
 For ``clustered`` tasks (free-form recordings without one primitive order) the machine
 accumulates evidence instead: each finished movement adds, per task, the best log-likelihood
 per point among that task's primitives of the same arm (plus the log of the primitive's share);
-the task is identified when its evidence leads every other task by ``evidence_margin``.
+the task is identified when its evidence leads every other task by ``evidence_margin``. With
+``evidence_clip`` each movement adds its score *relative to that movement's best task*, bounded
+below by ``-evidence_clip`` (:func:`clipped_evidence`): one movement unlike anything in a task
+(a very negative log-likelihood under every one of its primitives) then costs that task at most
+the clip instead of deciding the whole trial.
 
 Every change of state is kept in :attr:`TaskRecognizer.events` and logged (``logging`` INFO).
 """
@@ -39,7 +43,7 @@ from ._library import TaskLibrary
 from ._resample import OnlineResampler, resample_to_count
 from ._segment_online import OnlineSegmenter
 
-__all__ = ["RecognitionState", "StateChange", "TaskRecognizer", "score_segment"]
+__all__ = ["RecognitionState", "StateChange", "TaskRecognizer", "clipped_evidence", "score_segment"]
 
 _log = logging.getLogger(__name__)
 
@@ -93,6 +97,26 @@ def score_segment(library: TaskLibrary, arm: str, points: np.ndarray, *, first_o
     return out
 
 
+def clipped_evidence(scores: Mapping[str, float], clip: float | None) -> dict[str, float]:
+    """One movement's evidence per task: ``max(score - best score, -clip)``.
+
+    ``clip=None`` returns the scores unchanged (the unbounded sum of log-likelihoods). The
+    winning task of the movement gets 0, every other task a penalty of at most ``clip`` nats
+    per point, so the summed evidence is a bounded-influence log-likelihood ratio.
+
+    Examples
+    --------
+    >>> clipped_evidence({"a": -3.0, "b": -4.5, "c": -40.0}, 5.0)
+    {'a': 0.0, 'b': -1.5, 'c': -5.0}
+    """
+    if clip is None:
+        return dict(scores)
+    if not scores:
+        return {}
+    best = max(scores.values())
+    return {k: max(v - best, -float(clip)) for k, v in scores.items()}
+
+
 class TaskRecognizer:
     """Feed live positions tick by tick; get the recognition state and guidance forces.
 
@@ -112,12 +136,15 @@ class TaskRecognizer:
         A guided primitive is finished when its arm stops beyond this share of its setpoints.
     evidence_margin : float
         Clustered tasks: lead (in summed log-likelihood per point) that identifies a task.
+    evidence_clip : float, optional
+        Clustered tasks: bound on one movement's evidence against a task (see
+        :func:`clipped_evidence`); ``None`` (default) sums the raw scores.
     """
 
     def __init__(self, library: TaskLibrary, guidance=None, *, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, min_samples: int = 4, smoothing_samples: int = 1,
                  window: int = 2, engage_fraction: float = 0.5, end_progress: float = 0.75,
-                 evidence_margin: float = 20.0) -> None:
+                 evidence_margin: float = 20.0, evidence_clip: float | None = None) -> None:
         if len(library) == 0:
             raise InvalidInputError("library: has no tasks")
         self.library = library
@@ -126,6 +153,7 @@ class TaskRecognizer:
         self.engage_fraction = float(engage_fraction)
         self.end_progress = float(end_progress)
         self.evidence_margin = float(evidence_margin)
+        self.evidence_clip = None if evidence_clip is None else float(evidence_clip)
         self._seg_args = (min_speed_m_s, min_path_length_m, min_samples, smoothing_samples)
         # One bank of every primitive's position model (all tasks), in library order.
         self._index: list[tuple[str, int]] = []
@@ -348,8 +376,14 @@ class TaskRecognizer:
                          f"{first.full_threshold:.2f})", best, 1)
 
     def _accumulate(self, arm: str, pts: np.ndarray) -> None:
-        scores = score_segment(self.library, arm, pts, first_only=False)
-        for k, (s, _) in scores.items():
+        raw = score_segment(self.library, arm, pts, first_only=False)
+        if self.evidence_clip is None:
+            scores = {k: s for k, (s, _) in raw.items()}
+        else:
+            # A task without a primitive of this arm cannot explain the movement (as offline).
+            scores = clipped_evidence({k: raw[k][0] if k in raw else -1e3 for k in self.evidence},
+                                      self.evidence_clip)
+        for k, s in scores.items():
             self.evidence[k] += s
         ranked = sorted(self.evidence.items(), key=lambda kv: -kv[1])
         lead = ranked[0][1] - (ranked[1][1] if len(ranked) > 1 else -math.inf)

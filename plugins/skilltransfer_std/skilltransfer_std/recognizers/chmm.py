@@ -21,6 +21,7 @@ from skilltransfer.plugins import Classification, Recognizer
 from skilltransfer.recognition import (
     TaskLibrary,
     TaskRecognizer,
+    clipped_evidence,
     default_segmenter,
     movement_segments,
     score_segment,
@@ -47,6 +48,10 @@ class ChmmRecognizer(Recognizer):
         Velocity segmentation.
     evidence_margin : float
         Online, clustered tasks: log-score lead that identifies a task.
+    evidence_clip : float or None
+        Bound on one movement's evidence against a task [nats per point], whole trials and
+        online alike (:func:`~skilltransfer.recognition.clipped_evidence`); ``None`` sums the
+        raw scores.
     threshold_margin : float
         Margin [nats per point] below the training movements' likelihoods for the thresholds of
         eqs. (9) and (11).
@@ -59,7 +64,8 @@ class ChmmRecognizer(Recognizer):
     def __init__(self, structure: str = "auto", frame: str = "trial", n_states: int = 3,
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
-                 evidence_margin: float = 20.0, threshold_margin: float = 10.0,
+                 evidence_margin: float = 20.0, evidence_clip: float | None = None,
+                 threshold_margin: float = 10.0,
                  arms: Sequence[str] | None = None,
                  library: TaskLibrary | None = None) -> None:
         if structure not in ("auto", "ordered", "clustered"):
@@ -73,6 +79,7 @@ class ChmmRecognizer(Recognizer):
                            "min_path_length_m": float(min_path_length_m),
                            "smoothing_samples": int(smoothing_samples)}
         self.evidence_margin = float(evidence_margin)
+        self.evidence_clip = None if evidence_clip is None else float(evidence_clip)
         self.threshold_margin = float(threshold_margin)
         self.arms = list(arms) if arms is not None else None
         self.library_ = library if library is not None else TaskLibrary()
@@ -110,9 +117,11 @@ class ChmmRecognizer(Recognizer):
         frame = next(iter(self.library_)).frame
         for m in movement_segments(demonstration, self._segmenter(), arms, frame=frame):
             scores = score_segment(self.library_, m.arm, m.points, first_only=False)
+            # A task with no primitive for this arm cannot explain the movement.
+            ev = clipped_evidence({k: scores[k][0] if k in scores else -1e3 for k in total},
+                                  self.evidence_clip)
             for name in total:
-                # A task with no primitive for this arm cannot explain the movement.
-                total[name] += scores[name][0] if name in scores else -1e3
+                total[name] += ev[name]
         best = max(total, key=total.get)
         return Classification(best, total)
 
@@ -120,7 +129,7 @@ class ChmmRecognizer(Recognizer):
         self._check()
         offline = self.classify(demonstration)
         rec = TaskRecognizer(self.library_, None, evidence_margin=self.evidence_margin,
-                             min_samples=4, **self.seg_params)
+                             evidence_clip=self.evidence_clip, min_samples=4, **self.seg_params)
         arms = self.arms or [a for a in demonstration.arm_names
                              if any(a in t.arms for t in self.library_)]
         t = demonstration[arms[0]].time

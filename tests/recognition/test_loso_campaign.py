@@ -1,0 +1,149 @@
+"""Leave-one-surgeon-out recognition as a campaign (issue 14), and its decision rule.
+
+The decision-rule tests use hand-made evidence (closed forms); the campaign tests run one fold
+on a small real JIGSAWS subset (two tasks, three surgeons, the first 40 s of every trial),
+skipped without the data.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import pathlib
+import tarfile
+
+import pytest
+
+from skilltransfer.experiments import LocalExecutor, read_journal
+from skilltransfer.pipelines.recognition_loso import (
+    decide,
+    find_trials,
+    run_fold,
+    run_loso,
+    select_decision,
+)
+from skilltransfer.recognition import clipped_evidence
+
+ARCHIVES = pathlib.Path(__file__).resolve().parents[2] / ".." / "shared" / "data" / "jigsaws"
+TASKS = ("Needle_Passing", "Suturing")
+SURGEONS = ("B", "C", "D")
+N_LINES = 1200  # 40 s at 30 Hz
+
+
+# -- decision rule (closed forms) -------------------------------------------------------------
+def test_clipped_evidence_bounds_one_movement():
+    assert clipped_evidence({"a": -3.0, "b": -4.5, "c": -40.0}, 5.0) == {"a": 0.0, "b": -1.5, "c": -5.0}
+    assert clipped_evidence({"a": -3.0, "b": -40.0}, None) == {"a": -3.0, "b": -40.0}
+
+
+def test_decide_sums_clipped_evidence_and_identifies_at_the_margin():
+    # Movement 1 is an outlier for "a" (-100) but movements 2-4 favour "a" by 2 each.
+    ev = [(1.0, {"a": -100.0, "b": -1.0}), (2.0, {"a": -1.0, "b": -3.0}),
+          (3.0, {"a": -1.0, "b": -3.0}), (4.0, {"a": -1.0, "b": -3.0})]
+    # Raw sum: a = -103, b = -10 -> "b", and b leads by 99 after the first movement.
+    assert decide(ev, None, 50.0) == ("b", "b", 1.0)
+    # Clip 5: (a, b) = (-5, 0), (-5, -2), (-5, -4), (-5, -6): "a" wins the trial; online, "b"
+    # leads by 5 after the first movement (a wrong early call at margin 1) ...
+    assert decide(ev, 5.0, 1.0) == ("a", "b", 1.0)
+    # ... and no lead ever reaches 6.
+    assert decide(ev, 5.0, 6.0) == ("a", None, None)
+    assert decide(ev[1:], 5.0, 4.0) == ("a", "a", 3.0)  # without the outlier: lead 2 per movement
+
+
+def test_select_decision_prefers_the_rule_that_wins_on_the_inner_trials():
+    outlier = [(1.0, {"a": -100.0, "b": -1.0})] + [(t, {"a": -1.0, "b": -3.0}) for t in (2.0, 3.0, 4.0)]
+    clean = [(t, {"a": -1.0, "b": -2.0}) for t in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)]
+    inner = [("a", 12.0, outlier), ("a", 18.0, clean)]
+    sel = select_decision(inner, clips=(None, 5.0), margins=(1.0, 5.0))
+    # Raw sums get "outlier" wrong (a = -103, b = -10); clipped at 5 both trials are right.
+    assert sel["clip"] == 5.0 and sel["inner_full_correct"] == 2
+    # Margin 5 or 1 nats: either way "outlier" is called "b" at
+    # t = 1 (wrong) and "clean" is called "a" in time (t = 5 resp. 1 <= 18 / 3): a tie, so the
+    # cautious 5 nats is kept.
+    assert sel["margin"] == pytest.approx(5.0) and sel["inner_online_first_third"] == 1
+
+
+def test_select_decision_keeps_the_cautious_margin_on_ties():
+    ev = [(t, {"a": -1.0, "b": -3.0}) for t in (1.0, 2.0, 3.0)]
+    sel = select_decision([("a", 30.0, ev)], clips=(None,), margins=(1.0, 2.0, 4.0))
+    assert sel["clip"] is None and sel["margin"] == 4.0  # all three identify at t <= 10
+
+
+# -- the campaign on a real subset ------------------------------------------------------------
+@pytest.fixture(scope="module")
+def subset(tmp_path_factory) -> pathlib.Path:
+    """Two tasks x three surgeons, each trial cut to its first 40 s (in a temporary folder)."""
+    env = os.environ.get("SKILLTRANSFER_JIGSAWS_DIR")
+    src = pathlib.Path(env) if env and pathlib.Path(env, "Suturing").is_dir() else None
+    if src is None:
+        names = [f"{t}.tar.xz" for t in TASKS]
+        if not all((ARCHIVES / n).is_file() for n in names):
+            pytest.skip("JIGSAWS data not found: set SKILLTRANSFER_JIGSAWS_DIR or provide ../shared/data/jigsaws/")
+        src = tmp_path_factory.mktemp("jigsaws_full")
+        for n in names:
+            with tarfile.open(ARCHIVES / n, "r:xz") as tf:
+                tf.extractall(src, filter="data")
+    out = tmp_path_factory.mktemp("jigsaws_subset")
+    for task, lst in find_trials(src).items():
+        if task not in TASKS:
+            continue
+        for s, p in lst:
+            if s in SURGEONS:
+                dst = out / task / "kinematics" / "AllGestures" / p.name
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                lines = p.read_text().splitlines()[:N_LINES]
+                dst.write_text("\n".join(lines) + "\n")
+    return out
+
+
+def _fold_params(data: pathlib.Path, held: str) -> dict:
+    return {"data": str(data), "held_out": held, "recognizer": "{}", "online": True, "nested": True}
+
+
+def test_loso_runs_as_a_campaign_and_reruns_skip(subset, tmp_path):
+    rep = run_loso(subset, tmp_path, surgeons=["D"], executor=LocalExecutor(1), progress=False)
+    assert rep["surgeons"] == ["D"] and not rep["failed"]
+    assert rep["n_trials"] == 4 and len(rep["trials"]) == 4
+    assert {r["trial"] for r in rep["trials"]} == {p.stem for p in subset.glob("*/kinematics/*/*_D*.txt")}
+    # The pooled figures are the counts of the per-trial rows.
+    assert rep["full_correct"] == sum(r["correct"] for r in rep["trials"])
+    assert rep["online_correct"] == sum(r["identified_task"] == r["task"] for r in rep["trials"])
+    fold = rep["folds"][0]
+    assert fold["selected_inner_trials"] == 8  # the inner folds saw only B and C
+    assert math.isfinite(fold["evidence_margin"])
+    journal = read_journal(tmp_path / "campaign" / "runs.jsonl")
+    assert [r["status"] for r in journal] == ["ok"] and journal[0]["held_out"] == "D"
+    assert (tmp_path / "report.json").is_file() and (tmp_path / "online.png").is_file()
+    assert (tmp_path / "campaign" / "results.csv").is_file()
+    # The campaign's record is what the run function returns in this process.
+    direct = run_fold(_fold_params(subset.resolve(), "D"), 0)
+    assert json.loads(direct["trials"]) == json.loads(journal[0]["trials"])
+    # A second call finds the fold in the journal and does not run it again.
+    again = run_loso(subset, tmp_path, surgeons=["D"], executor=LocalExecutor(1), progress=False)
+    assert len(read_journal(tmp_path / "campaign" / "runs.jsonl")) == 1
+    assert again["trials"] == rep["trials"]
+
+
+def test_held_out_labels_do_not_reach_the_selection(subset, tmp_path):
+    # Swap the task folders of the held-out surgeon: selection and predictions must not move.
+    swapped = tmp_path / "swapped"
+    for p in subset.glob("*/kinematics/AllGestures/*.txt"):
+        task, s = p.parent.parent.parent.name, p.stem.split("_")[-1][0]
+        if s == "D":
+            task = TASKS[1 - TASKS.index(task)]
+        dst = swapped / task / "kinematics" / "AllGestures" / p.name.replace(p.parent.parent.parent.name, task)
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        dst.write_bytes(p.read_bytes())
+    a = run_fold(_fold_params(subset.resolve(), "D"), 0)
+    b = run_fold(_fold_params(swapped.resolve(), "D"), 0)
+    assert (a["evidence_clip"], a["evidence_margin"]) == (b["evidence_clip"], b["evidence_margin"])
+    def flip(task: str) -> str:
+        return TASKS[1 - TASKS.index(task)]
+
+    ra = {(r["task"], r["trial"][-4:]): r for r in json.loads(a["trials"])}
+    rb = {(flip(r["task"]), r["trial"][-4:]): r for r in json.loads(b["trials"])}
+    assert set(ra) == set(rb)
+    for k in ra:
+        assert ra[k]["predicted"] == rb[k]["predicted"]
+        assert ra[k]["correct"] != rb[k]["correct"]
