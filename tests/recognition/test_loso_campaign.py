@@ -101,8 +101,14 @@ def _fold_params(data: pathlib.Path, held: str) -> dict:
     return {"data": str(data), "held_out": held, "recognizer": "{}", "online": True, "nested": True}
 
 
-def test_loso_runs_as_a_campaign_and_reruns_skip(subset, tmp_path):
-    rep = run_loso(subset, tmp_path, surgeons=["D"], executor=LocalExecutor(1), progress=False)
+def test_loso_runs_as_a_campaign_and_reruns_skip(subset, tmp_path, capsys):
+    from skilltransfer.cli import main
+
+    assert main(["recognize", "loso", str(subset), "--out", str(tmp_path), "--surgeons", "D",
+                 "--workers", "1"]) == 0
+    printed = json.loads(capsys.readouterr().out)
+    rep = json.loads((tmp_path / "report.json").read_text())
+    assert printed["full_correct"] == rep["full_correct"] and printed["n_trials"] == 4
     assert rep["surgeons"] == ["D"] and not rep["failed"]
     assert rep["n_trials"] == 4 and len(rep["trials"]) == 4
     assert {r["trial"] for r in rep["trials"]} == {p.stem for p in subset.glob("*/kinematics/*/*_D*.txt")}
