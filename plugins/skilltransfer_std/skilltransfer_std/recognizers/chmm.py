@@ -47,11 +47,13 @@ class ChmmRecognizer(Recognizer):
     min_speed_m_s, min_path_length_m, smoothing_samples
         Velocity segmentation.
     evidence_margin : float
-        Online, clustered tasks: log-score lead that identifies a task.
+        Online, clustered tasks: log-score lead that identifies a task. The default, 3, is
+        what the nested leave-one-surgeon-out selection chose on JIGSAWS surgeons B-F in four
+        of five folds (2 in the fifth; ``docs/guidance.md``).
     evidence_clip : float or None
         Bound on one movement's evidence against a task [nats per point], whole trials and
         online alike (:func:`~skilltransfer.recognition.clipped_evidence`); ``None`` sums the
-        raw scores.
+        raw scores (the default: the choice of three of the five folds).
     threshold_margin : float
         Margin [nats per point] below the training movements' likelihoods for the thresholds of
         eqs. (9) and (11).
@@ -64,7 +66,7 @@ class ChmmRecognizer(Recognizer):
     def __init__(self, structure: str = "auto", frame: str = "trial", n_states: int = 3,
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
-                 evidence_margin: float = 20.0, evidence_clip: float | None = None,
+                 evidence_margin: float = 3.0, evidence_clip: float | None = None,
                  threshold_margin: float = 10.0,
                  arms: Sequence[str] | None = None,
                  library: TaskLibrary | None = None) -> None:
