@@ -337,5 +337,6 @@ def _plot(out: pathlib.Path, rows: list[dict]) -> None:
     ax.set_xlabel("held-out trial")
     ax.set_ylabel("identified at (share of trial)")
     ax.set_title("online identification (green: correct task)")
+    fig.tight_layout()
     with atomic_open(out / "online.png") as fh:
         fig.savefig(fh, format="png", dpi=110)
