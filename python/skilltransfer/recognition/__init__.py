@@ -14,7 +14,7 @@ from ._chmm import FitInfo, GaussianCHMM, fit_chmm, left_right_init, with_pseudo
 from ._forward import ModelBank, WindowedForward
 from ._gmr import gmr
 from ._library import FRAMES, PrimitiveModel, TaskLibrary, TaskLibraryError, TaskModel
-from ._online import RecognitionState, StateChange, TaskRecognizer, score_segment
+from ._online import RecognitionState, StateChange, TaskRecognizer, clipped_evidence, score_segment
 from ._resample import OnlineResampler, resample_equidistant, resample_to_count
 from ._segment_online import OnlineSegmenter, SegmentEvent
 from ._tick import closest_setpoint, make_resampler, make_windowed_forward
@@ -37,6 +37,7 @@ __all__ = [
     "TaskModel",
     "TaskRecognizer",
     "WindowedForward",
+    "clipped_evidence",
     "closest_setpoint",
     "default_segmenter",
     "fit_chmm",
