@@ -24,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--out", type=pathlib.Path, required=True, help="library path (LIB -> LIB.json + its NPZ)")
     t.add_argument("--recognizer", default="chmm", help="recognizer plugin (default chmm)")
     t.add_argument("--structure", default="auto", choices=("auto", "ordered", "clustered"))
-    t.add_argument("--frame", default="trial", choices=("absolute", "relative", "trial"),
-                   help="segment positions: as recorded, relative to the segment start, or relative to the arm's first position (default)")
+    t.add_argument("--frame", default="trial", choices=("absolute", "relative", "trial", "past_mean"),
+                   help="segment positions: as recorded, relative to the segment start, relative to the arm's first position (default), or to the mean of all arms' past samples")
     t.add_argument("--arms", nargs="+", default=None, help="arms to encode (default: all)")
     t.set_defaults(func=train)
     c = sp.add_parser("classify", help="classify a recording against a task library")
@@ -42,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     lo.add_argument("--offline", action="store_true", help="whole trials only (no online replay)")
     lo.add_argument("--no-nested", action="store_true",
                     help="use the recognizer's decision parameters as given (no inner selection)")
+    lo.add_argument("--frame", default=None, choices=("absolute", "relative", "trial", "past_mean"),
+                    help="chmm position frame (default: the recognizer's, trial)")
     lo.add_argument("--executor", choices=("local", "ray"), default="local")
     lo.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     lo.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs (default: all cores)")
@@ -92,7 +94,8 @@ def loso(args: argparse.Namespace) -> int:
     from ..pipelines.recognition_loso import run_loso
 
     ex = make_executor(args.executor, workers=args.workers, address=args.address)
-    rep = run_loso(args.data, args.out, surgeons=args.surgeons, online=not args.offline,
+    params = {"frame": args.frame} if args.frame else None
+    rep = run_loso(args.data, args.out, params=params, surgeons=args.surgeons, online=not args.offline,
                    nested=not args.no_nested, executor=ex)
     keys = ("n_trials", "full_correct", "full_accuracy", "online_correct", "online_first_third",
             "online_first_third_share", "online_fraction_median")

@@ -177,6 +177,9 @@ class TaskRecognizer:
             raise InvalidInputError(f"library: tasks mix frames {sorted(frames)}; use one frame")
         self._relative = frames == {"relative"}
         self._trial = frames == {"trial"}  # positions relative to each arm's first sample
+        # Positions relative to the mean of the arm's samples before the movement started
+        # (one constant offset per movement, set at its start: only past samples).
+        self._past_mean = frames == {"past_mean"}
         self.radius_m = min(radii)
         self._setpoint_sets: dict[tuple[str, int], object] = {}
         self._held: dict[tuple[str, int, str], int | None] = {}
@@ -202,6 +205,11 @@ class TaskRecognizer:
         self._progress = 0.0
         self._t = 0.0
         self._origin: dict[str, np.ndarray] = {}
+        self._psum: dict[str, np.ndarray] = {}  # past_mean frame: per arm, sum and count of
+        self._pn: dict[str, int] = {}  # the samples of the previous ticks
+        self._offset: dict[str, np.ndarray] = {}
+        self._prev_raw: dict[str, np.ndarray] = {}
+        self._x_now: dict[str, np.ndarray] = {}
         self._laws: dict[str, object] = {}  # one stateful law per arm (copies of ``guidance``)
         self._law_set: dict[str, object] = {}
 
@@ -237,19 +245,38 @@ class TaskRecognizer:
         """One tick: new samples of every arm -> state update -> guidance force per arm [N]."""
         self._t = float(t_s)
         forces: dict[str, np.ndarray] = {}
+        pm = self._past_mean
         for arm, x in positions.items():
             self._arm(arm)
             x = np.asarray(x, dtype=float)
             if self._trial:
                 x = x - self._origin.setdefault(arm, x.copy())
             self._n[arm] += 1
+            if pm:
+                self._psum[arm] = self._psum.get(arm, 0.0) + x
+                self._pn[arm] = self._pn.get(arm, 0) + 1
+                self._x_now[arm] = x
             for ev in self._seg[arm].push(t_s, x):
                 self._on_segment(arm, ev)
+            if pm:
+                # The segmenter sees raw positions (a new offset must not look like a jump).
+                self._prev_raw[arm] = x
+                off = self._offset.get(arm)
+                x = x - (off if off is not None else self._psum[arm] / self._pn[arm])
             if self._seg[arm].moving:
                 self._on_moving(arm, x)
             forces[arm] = self._force(arm, t_s, x)
             self._prev[arm] = (t_s, x)
         return forces
+
+    def _reference(self, arm: str, t_start: float) -> np.ndarray:
+        """past_mean frame: mean of the arm's samples at or before ``t_start``. The sums include
+        this tick's sample; a run starts at this sample (the first tick, or the last one at
+        :meth:`finish`) or, one behind the input, at the previous one."""
+        n, s = self._pn[arm], self._psum[arm]
+        if t_start >= self._t or n == 1:
+            return s / n
+        return (s - self._x_now[arm]) / (n - 1)
 
     def window_scores(self, arm: str) -> dict[tuple[str, int], float]:
         """Eq. (10) so far for the current movement of ``arm``: (task, primitive) -> mean
@@ -344,6 +371,12 @@ class TaskRecognizer:
             # The run starts at sample ev.start (one behind the input): that sample's position
             # is the last one seen before this tick's.
             start = self._prev.get(arm, (0.0, None))[1]
+            if self._past_mean:
+                self._offset[arm] = self._reference(arm, float(ev.t_start))
+                raw = self._prev_raw.get(arm)
+                start = None if raw is None else raw - self._offset[arm]
+                if start is not None:  # velocities under guidance stay within one frame
+                    self._prev[arm] = (self._prev[arm][0], start)
             self._start_pt[arm] = start
             if start is not None:
                 self._buf[arm].extend(self._res[arm].push(start))

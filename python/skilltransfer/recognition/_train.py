@@ -33,7 +33,7 @@ from ._gmr import gmr
 from ._library import PrimitiveModel, TaskModel
 from ._resample import resample_to_count
 
-__all__ = ["MovementSegment", "movement_segments", "segment_features", "train_task",
+__all__ = ["MovementSegment", "movement_segments", "past_mean_reference", "segment_features", "train_task",
            "default_segmenter", "window_scores"]
 
 _log = logging.getLogger(__name__)
@@ -69,7 +69,9 @@ def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] |
                       *, frame: str = "absolute") -> list[MovementSegment]:
     """Velocity segments of every arm of ``demo``, sorted by start time.
 
-    With ``frame="trial"`` the points are relative to the arm's first recorded position.
+    With ``frame="trial"`` the points are relative to the arm's first recorded position; with
+    ``frame="past_mean"`` relative to :func:`past_mean_reference` at the movement's first sample
+    (the mean of the arm's samples up to then: only the past, as online).
     """
     seg = segmenter if segmenter is not None else default_segmenter()
     names = list(arms) if arms is not None else demo.arm_names
@@ -80,9 +82,27 @@ def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] |
             pts = np.asarray(rec.position[s.start:s.stop], float)
             if frame == "trial":
                 pts = pts - rec.position[0]
+            elif frame == "past_mean":
+                pts = pts - past_mean_reference(rec, float(rec.time[s.start]))
             out.append(MovementSegment(arm, s.start, s.stop, s.t_start, s.t_end, pts))
     out.sort(key=lambda m: (m.t_start, m.arm))
     return out
+
+
+def past_mean_reference(rec: ArmRecording, t_s: float) -> np.ndarray:
+    """Mean position of the arm's samples recorded at or before ``t_s`` (the ``past_mean``
+    frame's origin for a movement of that arm starting at ``t_s``).
+
+    Averaging over the whole past (not one start sample) makes the origin a robust estimate of
+    where the arm works, whatever pose the surgeon starts in; per arm, because the arms of a
+    recording need not share a coordinate frame (JIGSAWS: master and patient-side arms).
+    Online (:class:`TaskRecognizer`) keeps running sums per arm and gets the same value from
+    the samples seen before the movement started.
+    """
+    k = int(np.searchsorted(np.asarray(rec.time, float), t_s, side="right"))
+    if k == 0:
+        raise InvalidInputError(f"past_mean frame: no sample at or before t={t_s} s")
+    return np.asarray(rec.position[:k], float).mean(axis=0)
 
 
 def segment_features(points: np.ndarray, n_points: int, frame: str = "absolute") -> np.ndarray:

@@ -37,10 +37,12 @@ class ChmmRecognizer(Recognizer):
     structure : {"auto", "ordered", "clustered"}
         ``auto``: ordered when every demonstration has the same sequence of arm movements,
         clustered otherwise.
-    frame : {"trial", "relative", "absolute"}
+    frame : {"trial", "past_mean", "relative", "absolute"}
         Segment positions relative to the arm's first position in the recording (default:
         keeps the task's layout, removes the set-up translation between sessions, e.g.
-        JIGSAWS), relative to each segment's first point, or as recorded.
+        JIGSAWS); relative to the mean of both arms' samples before the movement started
+        (``past_mean``: independent of the pose the surgeon starts in, causal online); relative
+        to each segment's first point; or as recorded.
     n_states, n_points, n_clusters : int
         States per primitive, resampled points per movement, primitive types per arm
         (clustered).
