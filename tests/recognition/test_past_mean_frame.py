@@ -1,6 +1,7 @@
-"""The ``past_mean`` position frame: invariant to a constant shift of the whole trial, only the
-past defines a movement's origin, and the live recognizer uses the same origins as offline
-(either backend)."""
+"""The start-independent position frames. ``past_mean``: invariant to a constant shift of the
+whole trial, only the past defines a movement's origin, and the live recognizer uses the same
+origins as offline (either backend). ``inter``: the inter-instrument vector, invariant to a
+shift common to both instruments (not to one of them alone), the same online and offline."""
 
 from __future__ import annotations
 
@@ -15,12 +16,14 @@ from skilltransfer.pipelines.guidance_study import SEGMENTATION
 from skilltransfer.recognition import (TaskLibrary, TaskRecognizer, default_segmenter,
                                        movement_segments, train_task)
 from skilltransfer.recognition._tick import core_recognition
-from skilltransfer.recognition._train import past_mean_reference
+from skilltransfer.errors import InvalidInputError
+from skilltransfer.recognition._train import partner_arm, past_mean_reference
 
 
-def shifted(demo: Demonstration, d) -> Demonstration:
-    # A different shift per arm: the origins are per arm.
-    arms = {a: dataclasses.replace(demo[a], position=np.asarray(demo[a].position) + (k + 1) * d)
+def shifted(demo: Demonstration, d, per_arm: bool = True) -> Demonstration:
+    # A different shift per arm (the past_mean origins are per arm), or one for all.
+    arms = {a: dataclasses.replace(demo[a], position=np.asarray(demo[a].position)
+                                   + ((k + 1) if per_arm else 1) * d)
             for k, a in enumerate(demo.arm_names)}
     return Demonstration(arms, dict(demo.metadata))
 
@@ -31,14 +34,31 @@ def demos():
     return {name: [demonstrate(STUDY_TASKS[name], rng=rng) for _ in range(4)] for name in STUDY_TASKS}
 
 
-@pytest.fixture(scope="module")
-def library(demos):
+def make_library(demos, frame):
     seg = default_segmenter(**SEGMENTATION)
     lib = TaskLibrary()
     for name, ds in demos.items():
         lib = lib.with_task(train_task(name, ds[:3], structure="clustered", segmenter=seg,
-                                       frame="past_mean", n_clusters=3, threshold_margin=5.0))
+                                       frame=frame, n_clusters=3, threshold_margin=5.0))
     return lib
+
+
+@pytest.fixture(scope="module")
+def library(demos):
+    return make_library(demos, "past_mean")
+
+
+@pytest.fixture(scope="module")
+def inter_library(demos):
+    return make_library(demos, "inter")
+
+
+def replay_evidence(lib, demo, backend="auto"):
+    rec = TaskRecognizer(lib, None, evidence_margin=2.0, backend=backend, **SEGMENTATION)
+    for i, ti in enumerate(demo["left"].time):
+        rec.step(float(ti), {arm: demo[arm].position[i] for arm in demo.arm_names})
+    rec.finish()
+    return rec
 
 
 def test_reference_is_the_mean_of_the_arms_past_samples_only():
@@ -122,3 +142,39 @@ def test_past_mean_replay_is_the_same_with_either_backend(demos, library):
     for k in a.evidence:
         assert a.evidence[k] == pytest.approx(b.evidence[k], rel=1e-12, abs=1e-12)
     assert a.identified_task == "peg_transfer"
+
+
+def test_inter_frame_is_the_other_instrument_difference(demos, inter_library):
+    demo = demos["peg_transfer"][3]
+    seg = default_segmenter(**SEGMENTATION)
+    ms = movement_segments(demo, seg, frame="inter")
+    assert len(ms) >= 3
+    for m in ms:
+        other = "right" if m.arm == "left" else "left"
+        np.testing.assert_allclose(m.points, demo[m.arm].position[m.start:m.stop]
+                                   - demo[other].position[m.start:m.stop], atol=1e-15)
+    d = np.array([0.05, -0.03, 0.02])
+    same = movement_segments(shifted(demo, d, per_arm=False), seg, frame="inter")
+    for m, n in zip(ms, same):
+        np.testing.assert_allclose(m.points, n.points, atol=1e-12)
+    moved = movement_segments(shifted(demo, d, per_arm=True), seg, frame="inter")
+    assert not np.allclose(ms[0].points, moved[0].points)  # one instrument moved: not invariant
+    a = replay_evidence(inter_library, demo)
+    b = replay_evidence(inter_library, shifted(demo, d, per_arm=False))
+    assert any(v != 0.0 for v in a.evidence.values())
+    for k in a.evidence:
+        assert a.evidence[k] == pytest.approx(b.evidence[k], rel=1e-9, abs=1e-9)
+    assert partner_arm("master_left", ["master_left", "master_right"]) == "master_right"
+    with pytest.raises(InvalidInputError, match="no left/right partner"):
+        partner_arm("left", ["left", "master_right"])
+
+
+@pytest.mark.skipif(core_recognition() is None, reason="core built without recognition")
+def test_inter_replay_is_the_same_with_either_backend(demos, inter_library):
+    demo = demos["needle_passing"][3]
+    a = replay_evidence(inter_library, demo, "cpp")
+    b = replay_evidence(inter_library, demo, "python")
+    assert [(e.t_s, e.new, e.task) for e in a.events] == [(e.t_s, e.new, e.task) for e in b.events]
+    assert len(a.events) >= 1
+    for k in a.evidence:
+        assert a.evidence[k] == pytest.approx(b.evidence[k], rel=1e-12, abs=1e-12)

@@ -31,7 +31,7 @@ LIBRARY_VERSION = 1
 #: How segment positions are expressed: as recorded (the paper: one fixed workcell), relative
 #: to the segment's first point, or relative to the arm's first position in the recording
 #: ("trial": keeps the task's layout, removes a set-up translation).
-FRAMES = ("absolute", "relative", "trial", "past_mean")
+FRAMES = ("absolute", "relative", "trial", "past_mean", "inter")
 
 
 class TaskLibraryError(DataFormatError):

@@ -180,6 +180,8 @@ class TaskRecognizer:
         # Positions relative to the mean of the arm's samples before the movement started
         # (one constant offset per movement, set at its start: only past samples).
         self._past_mean = frames == {"past_mean"}
+        # The arm's position minus its partner's at the same tick (every tick needs both).
+        self._inter = frames == {"inter"}
         self.radius_m = min(radii)
         self._setpoint_sets: dict[tuple[str, int], object] = {}
         self._held: dict[tuple[str, int, str], int | None] = {}
@@ -210,6 +212,7 @@ class TaskRecognizer:
         self._offset: dict[str, np.ndarray] = {}
         self._prev_raw: dict[str, np.ndarray] = {}
         self._x_now: dict[str, np.ndarray] = {}
+        self._partner: dict[str, str] = {}  # inter frame
         self._laws: dict[str, object] = {}  # one stateful law per arm (copies of ``guidance``)
         self._law_set: dict[str, object] = {}
 
@@ -246,6 +249,8 @@ class TaskRecognizer:
         self._t = float(t_s)
         forces: dict[str, np.ndarray] = {}
         pm = self._past_mean
+        if self._inter:
+            raw = {a: np.asarray(x, dtype=float) for a, x in positions.items()}
         for arm, x in positions.items():
             self._arm(arm)
             x = np.asarray(x, dtype=float)
@@ -263,6 +268,13 @@ class TaskRecognizer:
                 self._prev_raw[arm] = x
                 off = self._offset.get(arm)
                 x = x - (off if off is not None else self._psum[arm] / self._pn[arm])
+            elif self._inter:
+                other = self._partner.get(arm)
+                if other is None:
+                    from ._train import partner_arm
+
+                    other = self._partner[arm] = partner_arm(arm, raw)
+                x = x - raw[other]
             if self._seg[arm].moving:
                 self._on_moving(arm, x)
             forces[arm] = self._force(arm, t_s, x)

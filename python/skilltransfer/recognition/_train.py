@@ -33,7 +33,7 @@ from ._gmr import gmr
 from ._library import PrimitiveModel, TaskModel
 from ._resample import resample_to_count
 
-__all__ = ["MovementSegment", "movement_segments", "past_mean_reference", "segment_features", "train_task",
+__all__ = ["MovementSegment", "movement_segments", "past_mean_reference", "partner_arm", "segment_features", "train_task",
            "default_segmenter", "window_scores"]
 
 _log = logging.getLogger(__name__)
@@ -71,7 +71,8 @@ def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] |
 
     With ``frame="trial"`` the points are relative to the arm's first recorded position; with
     ``frame="past_mean"`` relative to :func:`past_mean_reference` at the movement's first sample
-    (the mean of the arm's samples up to then: only the past, as online).
+    (the mean of the arm's samples up to then: only the past, as online); with ``frame="inter"``
+    the arm's position minus its partner's at the same samples (:func:`partner_arm`).
     """
     seg = segmenter if segmenter is not None else default_segmenter()
     names = list(arms) if arms is not None else demo.arm_names
@@ -84,9 +85,33 @@ def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] |
                 pts = pts - rec.position[0]
             elif frame == "past_mean":
                 pts = pts - past_mean_reference(rec, float(rec.time[s.start]))
+            elif frame == "inter":
+                other = demo[partner_arm(arm, names)]
+                if len(other.time) != len(rec.time) or not np.allclose(other.time, rec.time):
+                    raise InvalidInputError(f"inter frame: arms {arm!r} and {partner_arm(arm, names)!r} "
+                                            "are not sampled at the same times")
+                pts = pts - np.asarray(other.position[s.start:s.stop], float)
             out.append(MovementSegment(arm, s.start, s.stop, s.t_start, s.t_end, pts))
     out.sort(key=lambda m: (m.t_start, m.arm))
     return out
+
+
+def partner_arm(arm: str, arms: Sequence[str]) -> str:
+    """The ``inter`` frame's other instrument: ``arm`` with ``left`` and ``right`` swapped
+    (``left`` <-> ``right``, ``master_left`` <-> ``master_right``), which must be in ``arms``.
+
+    The inter-instrument vector does not depend on where the set-up or the camera puts the
+    work, nor on the pose the surgeon starts in, and it is available at every tick.
+    """
+    if "left" in arm:
+        other = arm.replace("left", "right")
+    elif "right" in arm:
+        other = arm.replace("right", "left")
+    else:
+        other = None
+    if other is None or other not in arms:
+        raise InvalidInputError(f"inter frame: arm {arm!r} has no left/right partner among {list(arms)}")
+    return other
 
 
 def past_mean_reference(rec: ArmRecording, t_s: float) -> np.ndarray:

@@ -37,12 +37,14 @@ class ChmmRecognizer(Recognizer):
     structure : {"auto", "ordered", "clustered"}
         ``auto``: ordered when every demonstration has the same sequence of arm movements,
         clustered otherwise.
-    frame : {"trial", "past_mean", "relative", "absolute"}
+    frame : {"trial", "past_mean", "inter", "relative", "absolute"}
         Segment positions relative to the arm's first position in the recording (default:
         keeps the task's layout, removes the set-up translation between sessions, e.g.
         JIGSAWS); relative to the mean of both arms' samples before the movement started
-        (``past_mean``: independent of the pose the surgeon starts in, causal online); relative
-        to each segment's first point; or as recorded.
+        (``past_mean``: independent of the pose the surgeon starts in, causal online); minus
+        the other instrument's position at the same sample (``inter``: left <-> right, also
+        independent of where the set-up puts the work); relative to each segment's first
+        point; or as recorded.
     n_states, n_points, n_clusters : int
         States per primitive, resampled points per movement, primitive types per arm
         (clustered).
