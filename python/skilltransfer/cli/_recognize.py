@@ -24,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--out", type=pathlib.Path, required=True, help="library path (LIB -> LIB.json + its NPZ)")
     t.add_argument("--recognizer", default="chmm", help="recognizer plugin (default chmm)")
     t.add_argument("--structure", default="auto", choices=("auto", "ordered", "clustered"))
-    t.add_argument("--frame", default="trial", choices=("absolute", "relative", "trial", "past_mean", "inter"),
-                   help="segment positions: as recorded, relative to the segment start, relative to the arm's first position (default), to the mean of the arm's past samples, or minus the other instrument")
+    t.add_argument("--frame", default="past_mean", choices=("absolute", "relative", "trial", "past_mean", "inter"),
+                   help="segment positions: as recorded, relative to the segment start, relative to the arm's first position, to the mean of the arm's past samples (default), or minus the other instrument")
     t.add_argument("--arms", nargs="+", default=None, help="arms to encode (default: all)")
     t.set_defaults(func=train)
     c = sp.add_parser("classify", help="classify a recording against a task library")
@@ -43,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     lo.add_argument("--no-nested", action="store_true",
                     help="use the recognizer's decision parameters as given (no inner selection)")
     lo.add_argument("--frame", default=None, choices=("absolute", "relative", "trial", "past_mean", "inter"),
-                    help="chmm position frame (default: the recognizer's, trial)")
+                    help="chmm position frame (default: the recognizer's, past_mean)")
     lo.add_argument("--executor", choices=("local", "ray"), default="local")
     lo.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     lo.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs (default: all cores)")

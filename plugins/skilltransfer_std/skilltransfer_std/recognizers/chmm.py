@@ -37,14 +37,14 @@ class ChmmRecognizer(Recognizer):
     structure : {"auto", "ordered", "clustered"}
         ``auto``: ordered when every demonstration has the same sequence of arm movements,
         clustered otherwise.
-    frame : {"trial", "past_mean", "inter", "relative", "absolute"}
-        Segment positions relative to the arm's first position in the recording (default:
-        keeps the task's layout, removes the set-up translation between sessions, e.g.
-        JIGSAWS); relative to the mean of both arms' samples before the movement started
-        (``past_mean``: independent of the pose the surgeon starts in, causal online); minus
-        the other instrument's position at the same sample (``inter``: left <-> right, also
-        independent of where the set-up puts the work); relative to each segment's first
-        point; or as recorded.
+    frame : {"past_mean", "trial", "inter", "relative", "absolute"}
+        Segment positions relative to the mean of the arm's samples before the movement
+        started (``past_mean``, the default: removes the set-up translation between sessions
+        and the dependence on the pose the surgeon starts in, uses only the past online; on
+        JIGSAWS leave one surgeon out 43/44 full trials against 39/44 for ``trial``,
+        ``docs/guidance.md``); relative to the arm's first position in the recording
+        (``trial``); minus the other instrument's position at the same sample (``inter``:
+        left <-> right); relative to each segment's first point; or as recorded.
     n_states, n_points, n_clusters : int
         States per primitive, resampled points per movement, primitive types per arm
         (clustered).
@@ -67,7 +67,7 @@ class ChmmRecognizer(Recognizer):
 
     name = "chmm"
 
-    def __init__(self, structure: str = "auto", frame: str = "trial", n_states: int = 3,
+    def __init__(self, structure: str = "auto", frame: str = "past_mean", n_states: int = 3,
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
                  evidence_margin: float = 3.0, evidence_clip: float | None = None,
