@@ -53,7 +53,9 @@ class ChmmRecognizer(Recognizer):
     evidence_margin : float
         Online, clustered tasks: log-score lead that identifies a task. The default, 3, is
         what the nested leave-one-surgeon-out selection chose on JIGSAWS surgeons B-F in four
-        of five folds (2 in the fifth; ``docs/guidance.md``).
+        of five folds with ``frame="trial"`` (2 in the fifth); with ``past_mean`` the folds
+        chose 1-2 (``docs/guidance.md``). The default is unchanged: a fixed margin was not
+        evaluated on the outer folds.
     evidence_clip : float or None
         Bound on one movement's evidence against a task [nats per point], whole trials and
         online alike (:func:`~skilltransfer.recognition.clipped_evidence`); ``None`` sums the
