@@ -37,10 +37,14 @@ class ChmmRecognizer(Recognizer):
     structure : {"auto", "ordered", "clustered"}
         ``auto``: ordered when every demonstration has the same sequence of arm movements,
         clustered otherwise.
-    frame : {"trial", "relative", "absolute"}
-        Segment positions relative to the arm's first position in the recording (default:
-        keeps the task's layout, removes the set-up translation between sessions, e.g.
-        JIGSAWS), relative to each segment's first point, or as recorded.
+    frame : {"past_mean", "trial", "inter", "relative", "absolute"}
+        Segment positions relative to the mean of the arm's samples before the movement
+        started (``past_mean``, the default: removes the set-up translation between sessions
+        and the dependence on the pose the surgeon starts in, uses only the past online; on
+        JIGSAWS leave one surgeon out 43/44 full trials against 39/44 for ``trial``,
+        ``docs/guidance.md``); relative to the arm's first position in the recording
+        (``trial``); minus the other instrument's position at the same sample (``inter``:
+        left <-> right); relative to each segment's first point; or as recorded.
     n_states, n_points, n_clusters : int
         States per primitive, resampled points per movement, primitive types per arm
         (clustered).
@@ -49,7 +53,9 @@ class ChmmRecognizer(Recognizer):
     evidence_margin : float
         Online, clustered tasks: log-score lead that identifies a task. The default, 3, is
         what the nested leave-one-surgeon-out selection chose on JIGSAWS surgeons B-F in four
-        of five folds (2 in the fifth; ``docs/guidance.md``).
+        of five folds with ``frame="trial"`` (2 in the fifth); with ``past_mean`` the folds
+        chose 1-2 (``docs/guidance.md``). The default is unchanged: a fixed margin was not
+        evaluated on the outer folds.
     evidence_clip : float or None
         Bound on one movement's evidence against a task [nats per point], whole trials and
         online alike (:func:`~skilltransfer.recognition.clipped_evidence`); ``None`` sums the
@@ -63,7 +69,7 @@ class ChmmRecognizer(Recognizer):
 
     name = "chmm"
 
-    def __init__(self, structure: str = "auto", frame: str = "trial", n_states: int = 3,
+    def __init__(self, structure: str = "auto", frame: str = "past_mean", n_states: int = 3,
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
                  evidence_margin: float = 3.0, evidence_clip: float | None = None,
