@@ -170,7 +170,7 @@ def test_fcl_path_agrees_with_analytic_on_tessellated_primitives():
             ForbiddenZone("pad", "mesh", (0.05, 0.05, 0.1), (0, 0, 0), 0.003, R_world_zone=R,
                           mesh=box_mesh((0.01, 0.02, 0.015)))]
     fast, fcl = ClearanceMonitor(prim, backend="fast"), ClearanceMonitor(mesh)
-    assert fcl.backend == "fcl"
+    assert fcl.backend == "mixed"  # every zone a mesh: all through the culled python-fcl query
     worst = np.zeros(2)
     n_near = n_pen = 0
     for tips, dirs in _ticks(80, seed=11):
@@ -193,21 +193,55 @@ def test_fcl_path_agrees_with_analytic_on_tessellated_primitives():
         assert d_m[0] == pytest.approx(d_a[0], abs=1e-4) or min(d_a[0], d_m[0]) >= fcl.exact_within_m
 
 
-def test_broad_phase_equals_pair_by_pair_and_counts_penetrations():
+def test_culled_query_equals_exhaustive_below_the_cutoff_and_bounds_it_above():
+    """The culled python-fcl query (``"fcl"``, and the mesh columns of ``"mixed"``) against every
+    pair queried exactly (``"fcl_pairwise"``): identical where the true clearance is below the
+    cutoff, a lower bound at or above the cutoff elsewhere; the bounding-sphere bound itself is
+    below every true clearance (and negative for every penetrating pair)."""
+    from skilltransfer.sim._fcl import FclClearance
+    from skilltransfer.sim._zones import instrument_capsules
+
+    R = np.array([[0.0, -0.6, 0.8], [1.0, 0.0, 0.0], [0.0, 0.8, 0.6]])
     blob = ForbiddenZone("blob", "mesh", (0.0, 0.03, 0.11), (0, 0, 0), 0.003, mesh=icosphere(0.012, 3))
-    zones = default_zones(extra=[blob])
-    broad, pairwise = ClearanceMonitor(zones), ClearanceMonitor(zones, backend="fcl_pairwise")
-    for tips, dirs in _ticks(20, seed=2):
-        a, b = broad(tips, dirs), pairwise(tips, dirs)
-        near = b.zone < broad.exact_within_m
-        assert np.allclose(a.zone[near], b.zone[near], atol=1e-12)
-        assert np.all(a.zone[~near] <= b.zone[~near] + 1e-12)
+    slab = ForbiddenZone("slab", "mesh", (-0.03, -0.02, 0.09), (0, 0, 0), 0.002, R_world_zone=R,
+                         mesh=box_mesh((0.015, 0.004, 0.008)))
+    zones = default_zones(extra=[blob, slab])
+    culled, exhaustive = ClearanceMonitor(zones, backend="fcl"), ClearanceMonitor(zones, backend="fcl_pairwise")
+    mixed, fast = ClearanceMonitor(zones), ClearanceMonitor([z for z in zones if not z.is_mesh])
+    assert mixed.backend == "mixed" and fast.backend == "fast"
+    cut = culled.exact_within_m
+    mesh = [k for k, z in enumerate(zones) if z.is_mesh]
+    n_near = n_far = 0
+    for tips, dirs in _ticks(40, seed=2):
+        a, m, b = culled(tips, dirs), mixed(tips, dirs), exhaustive(tips, dirs)
+        near = b.zone < cut
+        n_near, n_far = n_near + int(near[:, mesh].sum()), n_far + int((~near[:, mesh]).sum())
+        assert np.allclose(a.zone[near], b.zone[near], rtol=0, atol=1e-12)  # capsule frames: ulps apart
+        assert np.all(a.zone[~near] <= b.zone[~near] + 1e-12) and np.all(a.zone[~near] >= cut)
+        off = ~np.eye(4, dtype=bool)
+        pn = off & (b.pair < cut)
+        assert np.allclose(a.pair[pn], b.pair[pn], rtol=0, atol=1e-12)
+        assert np.all(a.pair[off & ~pn] <= b.pair[off & ~pn] + 1e-12) and np.all(a.pair[off & ~pn] >= cut)
+        # mixed: meshes as the culled query (FCL), primitives and instrument pairs as the C++ fast path.
+        assert np.allclose(m.zone[:, mesh], a.zone[:, mesh], atol=1e-12)
+        f = fast(tips, dirs)
+        assert np.array_equal(np.delete(m.zone, mesh, axis=1), f.zone)
+        assert np.array_equal(m.pair, f.pair) and np.array_equal(m.jaw, f.jaw)
+        # The bound is a true lower bound of every capsule-zone clearance.
+        ca, cb, r = instrument_capsules(tips, dirs)
+        eng = FclClearance(zones, 8, r, np.linalg.norm(cb - ca, axis=1))
+        ref = exhaustive._fcl_clearances(ca, cb, r)[0]
+        lb = eng.lower_bounds(ca, cb)
+        assert np.all(lb[ref >= 0] <= ref[ref >= 0] + 1e-12)
+        assert np.all(lb[ref < 0] < 0)  # penetrating (depths are contact estimates): always queried
+    assert n_near >= 10 and n_far >= 100
     # Jaws crossing the mesh surface, and a tip wholly inside it: both negative.
     d = np.array([[0.0, 0.0, -1.0]])
-    crossing = broad(np.array([[0.0, 0.03, 0.105]]), d).zone[0, -1]
-    inside = broad(np.array([[0.0, 0.03, 0.111]]), d).zone[0, -1]
-    assert crossing < 0 and inside < 0
-    assert pairwise(np.array([[0.0, 0.03, 0.105]]), d).zone[0, -1] < 0
+    for mon in (culled, mixed):
+        crossing = mon(np.array([[0.0, 0.03, 0.105]]), d).zone[0, -2]
+        inside = mon(np.array([[0.0, 0.03, 0.111]]), d).zone[0, -2]
+        assert crossing < 0 and inside < 0
+    assert exhaustive(np.array([[0.0, 0.03, 0.105]]), d).zone[0, -2] < 0
 
 
 # -- the same monitor in the filter, the planner and pybullet ------------------------------------
@@ -228,7 +262,7 @@ def test_safety_filter_keeps_the_margin_of_a_mesh_zone():
 def test_planner_uses_fcl_for_mesh_zones_and_avoids_the_mesh():
     obstacle = ForbiddenZone("obstacle", "mesh", (0.0, 0.0, 0.12), (0, 0, 0), 0.003, mesh=icosphere(0.012, 2))
     zones = default_zones(extra=[obstacle])
-    assert TransitionPlanner("left", zones).monitor.backend == "fcl"
+    assert TransitionPlanner("left", zones).monitor.backend == "mixed"
     t, p = plan_transition((-0.035, 0.0, 0.12), (0.035, 0.0, 0.12), scene="two_arm", arm="left", zones=zones,
                            max_time_s=2.0)
     straight = np.linalg.norm(np.array([-0.035, 0, 0.12]) - [0.035, 0, 0.12])

@@ -10,7 +10,9 @@ Each run (:func:`safety_run`) draws
 * 1-4 extra forbidden zones near the nominal knot path at that pose (spheres, icosphere meshes
   of 320 triangles, box meshes; at least one mesh), placed 0-12 mm (surface to path, before
   margins) from a random point of the path, so that some of them cut into the margin the
-  instruments need,
+  instruments need, but never over an instrument's entry pose or a primitive's start or goal
+  pose (each instrument there keeps the zone's margin plus 5 mm, see :func:`keep_clear_poses`:
+  a real anatomy zone never contains the pose an instrument enters from),
 * a commanded force stream per arm (1-2 N baseline with 5-9 N pushes),
 
 then learns the task, instantiates it at the pose with the OMPL planner (all zones known to
@@ -86,8 +88,62 @@ def _random_rotation(rng) -> np.ndarray:
                      [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]])
 
 
-def extra_zones(rng, path_points: np.ndarray, n: int) -> list:
-    """``n`` forbidden zones near ``path_points`` (spheres, icosphere and box meshes; >= 1 mesh)."""
+#: Clearance every extra zone keeps, beyond its margin, from the instruments at their entry and
+#: primitive start/goal poses [m]: the learned start/goal poses scatter a few mm around the
+#: nominal ones (4-10 demonstrations of operators with their own style).
+KEEP_CLEAR_SLACK_M = 0.005
+#: Placement attempts per extra zone before it is dropped (the count actually placed is recorded).
+PLACEMENT_ATTEMPTS = 200
+
+
+#: The arm performing each nominal primitive (the knot template's ``[[arms.*]]`` sections).
+PHASE_ARM = {"pull_needle": "left", "wind_loop": "left", "follow_right": "left", "tension": "assistant",
+             "approach_end": "right", "pull_through": "right"}
+
+
+def keep_clear_poses(nominal: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Instrument poses no extra zone may swallow: (tips (k, 3) [m], shaft directions (k, 3)).
+
+    The first and last point of every nominal primitive held by the instrument that performs
+    it, through its trocar (each arm's entry pose is its first primitive's start; between its
+    primitives an arm waits at their ends: the ends of the planner's transitions), and the
+    endoscope at its parked pose. A real anatomy zone never contains the pose an instrument
+    enters the task from; zones that cut into the path between those poses are what the
+    safety filter is there for.
+    """
+    from ..sim import TROCAR_POINTS, parked_tip
+
+    tips, arms = [], []
+    for phase, path in nominal.items():
+        tips += [path[0], path[-1]]
+        arms += [PHASE_ARM[phase]] * 2
+    tips.append(parked_tip("endoscope"))
+    arms.append("endoscope")
+    tips_a = np.array(tips)
+    d = tips_a - np.array([TROCAR_POINTS[a] for a in arms])
+    return tips_a, d / np.linalg.norm(d, axis=1, keepdims=True)
+
+
+def _keeps_clear(zone, keep_clear: tuple[np.ndarray, np.ndarray] | None) -> bool:
+    if keep_clear is None:
+        return True
+    from ..sim import ClearanceMonitor
+
+    tips, dirs = keep_clear
+    c = ClearanceMonitor([zone])(tips, dirs).zone[:, 0]
+    return bool(np.all(c >= zone.margin + KEEP_CLEAR_SLACK_M))
+
+
+def extra_zones(rng, path_points: np.ndarray, n: int,
+                keep_clear: tuple[np.ndarray, np.ndarray] | None = None) -> list:
+    """Up to ``n`` forbidden zones near ``path_points`` (spheres, icosphere and box meshes; >= 1 mesh).
+
+    Each zone is placed 0-12 mm (surface to path, before margins) from a random path point, so
+    that some cut into the margin the instruments need; with ``keep_clear`` (instrument poses,
+    see :func:`keep_clear_poses`) a placement is redrawn (up to :data:`PLACEMENT_ATTEMPTS`
+    times, then the zone is dropped) until the instruments at those poses keep the zone's margin
+    plus :data:`KEEP_CLEAR_SLACK_M`.
+    """
     from ..sim import ForbiddenZone
     from ..sim._mesh import box_mesh, icosphere
 
@@ -96,26 +152,32 @@ def extra_zones(rng, path_points: np.ndarray, n: int) -> list:
         kinds[int(rng.integers(n))] = "mesh_sphere"
     zones = []
     for i, kind in enumerate(kinds):
-        p = path_points[int(rng.integers(len(path_points)))]
-        u = rng.normal(size=3)
-        u /= np.linalg.norm(u)
-        size = float(rng.uniform(0.003, 0.007))
-        gap = float(rng.uniform(0.0, 0.012))
-        margin = 0.002
-        if kind == "sphere":
-            c = p + (size + gap) * u
-            zones.append(ForbiddenZone(f"extra{i}_sphere", "sphere", tuple(c), (size, 0, 0), margin))
-        elif kind == "mesh_sphere":
-            c = p + (size + gap) * u
-            zones.append(ForbiddenZone(f"extra{i}_mesh_sphere", "mesh", tuple(c), (0, 0, 0), margin,
-                                       mesh=icosphere(size, 2)))
-        else:
-            h = rng.uniform(0.5, 1.0, size=3) * size
-            R = _random_rotation(rng)
-            c = p + (float(np.linalg.norm(h)) + gap) * u
-            zones.append(ForbiddenZone(f"extra{i}_mesh_box", "mesh", tuple(c), (0, 0, 0), margin,
-                                       R_world_zone=tuple(map(tuple, R)), mesh=box_mesh(h)))
+        for _ in range(PLACEMENT_ATTEMPTS):
+            z = _draw_zone(rng, path_points, i, kind, ForbiddenZone, box_mesh, icosphere)
+            if _keeps_clear(z, keep_clear):
+                zones.append(z)
+                break
     return zones
+
+
+def _draw_zone(rng, path_points, i, kind, ForbiddenZone, box_mesh, icosphere):
+    p = path_points[int(rng.integers(len(path_points)))]
+    u = rng.normal(size=3)
+    u /= np.linalg.norm(u)
+    size = float(rng.uniform(0.003, 0.007))
+    gap = float(rng.uniform(0.0, 0.012))
+    margin = 0.002
+    if kind == "sphere":
+        c = p + (size + gap) * u
+        return ForbiddenZone(f"extra{i}_sphere", "sphere", tuple(c), (size, 0, 0), margin)
+    if kind == "mesh_sphere":
+        c = p + (size + gap) * u
+        return ForbiddenZone(f"extra{i}_mesh_sphere", "mesh", tuple(c), (0, 0, 0), margin, mesh=icosphere(size, 2))
+    h = rng.uniform(0.5, 1.0, size=3) * size
+    R = _random_rotation(rng)
+    c = p + (float(np.linalg.norm(h)) + gap) * u
+    return ForbiddenZone(f"extra{i}_mesh_box", "mesh", tuple(c), (0, 0, 0), margin,
+                         R_world_zone=tuple(map(tuple, R)), mesh=box_mesh(h))
 
 
 def _forces(rng, time: np.ndarray) -> np.ndarray:
@@ -179,10 +241,10 @@ def safety_run(params: dict[str, Any], seed: int) -> dict[str, Any]:
     # -- zones: the mock-up's plus extra ones near the nominal path at this pose
     nominal = nominal_knot_primitives(T)
     path = np.concatenate(list(nominal.values()))
-    extra = extra_zones(rng, path, int(params["n_extra_zones"]))
+    extra = extra_zones(rng, path, int(params["n_extra_zones"]), keep_clear=keep_clear_poses(nominal))
     zones = default_zones(tuple(organ_centre), extra=extra)
     n_mesh = sum(z.is_mesh for z in zones)
-    base = {"n_accepted": n_acc, "n_mesh_zones": n_mesh, "n_zones": len(zones)}
+    base = {"n_accepted": n_acc, "n_mesh_zones": n_mesh, "n_zones": len(zones), "n_extra_placed": len(extra)}
 
     planner_refusals: list[str] = []
 

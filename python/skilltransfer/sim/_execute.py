@@ -145,7 +145,7 @@ def _run(demo, sim, arms, rate, safety, force_limit_n, progress, keep_scene) -> 
     zone_c = np.empty((n, na, len(sim.zones)))
     pair_c = np.empty((n, na, na))
     jaw_c = np.empty((n, na, na))
-    rcm = np.empty((n, na))
+    dir_m = np.empty((n, na, 3))
     extra_log: list[Intervention] = []
     last_ok = {a: None for a in arms}
     tips = np.empty((na, 3))
@@ -191,11 +191,15 @@ def _run(demo, sim, arms, rate, safety, force_limit_n, progress, keep_scene) -> 
             tip, d, R = sim.instrument_frame(a)
             measured[a][i], R_meas[a][i] = tip, R
             tips[j], dirs[j] = tip, d
-            rcm[i, j] = np.linalg.norm(np.cross(sim.trocars[a].fulcrum - tip, d))
+        dir_m[i] = dirs
         c = monitor(tips, dirs)
         zone_c[i], pair_c[i], jaw_c[i] = c.zone, c.pair, c.jaw
         if progress and (i % step_report == 0 or i == n - 1):
             print(f"sim: tick {i + 1}/{n}", file=sys.stderr)
+    # Distance of each shaft axis from its fulcrum (the remote-centre-of-motion error), all ticks at once.
+    rcm = np.empty((n, na))
+    for j, a in enumerate(arms):
+        rcm[:, j] = np.linalg.norm(np.cross(sim.trocars[a].fulcrum - measured[a], dir_m[:, j]), axis=1)
     interventions = sorted([iv for f in filters.values() for iv in f.interventions] + extra_log,
                            key=lambda iv: (iv.time, iv.arm))
     executed = Demonstration(

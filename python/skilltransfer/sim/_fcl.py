@@ -1,24 +1,25 @@
-"""python-fcl runtime path: BVH mesh zones, one broad-phase call per tick.
+"""python-fcl runtime path: BVH mesh zones, exact distances only where a bound says they matter.
 
 :class:`FclClearance` answers the :class:`~skilltransfer.sim.ClearanceMonitor` queries for any
 mix of primitive and triangle-mesh zones:
 
 * every zone is one FCL collision object (primitives as FCL shapes, meshes as ``BVHModel``
-  with OBBRSS nodes), registered once in a ``DynamicAABBTreeCollisionManager``;
-* every instrument part (shaft and jaw capsule of each arm) has a *proxy* in the same manager:
-  the capsule grown by ``exact_within_m``. Per tick the proxies are moved, the tree refitted and
-  **one** ``manager.collide`` call reports every proxy-zone and proxy-proxy pair whose grown
-  shapes touch, i.e. every instrument-zone and instrument-instrument pair closer than
-  ``exact_within_m``;
-* only those pairs get an exact FCL ``distance`` query (with the real capsule). A python-fcl
-  capsule-vs-1,000-triangle distance costs ~0.3 ms from Python, so querying all 80 capsule-zone
-  pairs of a 4-arm, 10-zone tick would cost ~25 ms; the broad phase makes the cost scale with
-  the pairs that matter for safety (benchmarks/bench_safety.py measures both);
-* pairs farther apart are reported as the larger of ``exact_within_m`` and the gap between
-  their axis-aligned boxes: a lower bound of the true clearance, always >= ``exact_within_m``.
-  Clearances below ``exact_within_m`` are exact; every margin decision (margins are a few mm,
-  ``exact_within_m`` defaults to 1 cm and may not be smaller than the largest margin) is
-  therefore exact.
+  with OBBRSS nodes), built once, with a bounding sphere of its solid;
+* per call, a vectorised numpy lower bound of every (instrument capsule, zone) clearance: the
+  distance from the capsule's axis segment to the sphere's centre minus both radii. Only pairs
+  whose bound is below the cutoff ``exact_within_m`` get an exact ``fcl.distance`` (with the
+  real capsule); a python-fcl capsule-vs-mesh distance costs tens of µs from Python, so the
+  cost scales with the few pairs that matter for safety rather than with all of them;
+* pairs whose bound is at or above the cutoff are reported as that bound: a true lower bound
+  of the clearance, always >= ``exact_within_m``. ``exact_within_m`` defaults to 1 cm and may
+  not be smaller than the largest zone margin, so every margin decision (margins are 2-4 mm,
+  the filter's tip band margin + jaw radius at most 5.5 mm) is made on exact values (the same
+  idea as MoveIt's distance threshold: distances beyond it are not computed exactly);
+* capsule-capsule pairs the same way (bound: the spheres around the axis mid-points).
+
+The previous design (one ``DynamicAABBTreeCollisionManager.collide`` per tick with grown proxy
+capsules) spent most of its time in the Python callback over every box-overlapping pair; the
+bound is a handful of numpy operations for all pairs at once.
 
 Signed values: python-fcl returns -1 on contact unless signed distance is requested, and it has
 no signed distance for meshes. Penetrating pairs are therefore reported negative with FCL's
@@ -34,7 +35,7 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["FclClearance", "capsule_rotation", "zone_fcl_object", "zone_aabb"]
+__all__ = ["FclClearance", "capsule_rotation", "zone_fcl_object", "zone_aabb", "zone_bounding_sphere"]
 
 
 def capsule_rotation(axis: np.ndarray) -> np.ndarray:
@@ -91,8 +92,29 @@ def zone_aabb(zone) -> tuple[np.ndarray, np.ndarray]:
     return c - h, c + h
 
 
+def zone_bounding_sphere(zone) -> tuple[np.ndarray, float]:
+    """World centre and radius [m] of a sphere enclosing a zone's solid (without margin).
+
+    Spheres exactly; ellipsoids the largest semi-axis; boxes the half-diagonal; capsules half
+    length plus radius; meshes the box centre of the vertices and their largest distance from it.
+    """
+    c, s = np.array(zone.center, float), zone.size
+    if zone.shape == "mesh":
+        v = zone.mesh.vertices
+        mid = 0.5 * (v.min(axis=0) + v.max(axis=0))
+        r = float(np.sqrt(np.max(np.einsum("ij,ij->i", v - mid, v - mid))))
+        return c + zone.rotation @ mid, r * (1 + 1e-12) + 1e-15
+    if zone.shape == "sphere":
+        return c, float(s[0])
+    if zone.shape == "ellipsoid":
+        return c, float(max(s))
+    if zone.shape == "box":
+        return c, float(np.linalg.norm(s))
+    return c, float(s[0] + s[1])
+
+
 class FclClearance:
-    """Instrument-zone and instrument-instrument clearances through python-fcl.
+    """Instrument-zone and instrument-instrument clearances through python-fcl, culled by bounds.
 
     Parameters
     ----------
@@ -104,13 +126,17 @@ class FclClearance:
     lengths : sequence of float
         Capsule axis length of each part [m] (fixed: the instrument geometry).
     exact_within_m : float
-        Pairs closer than this get exact distances; farther ones a lower bound >= this.
+        The cutoff: pairs whose lower bound is below it get exact FCL distances; farther pairs
+        are reported as their lower bound (>= the cutoff).
     skip_pair : callable(i, j) -> bool
         Capsule pairs that are not compared (shaft and jaw of one instrument).
+    pairs : bool
+        Compute capsule-capsule clearances (``False``: the pair matrix is all ``inf``; the
+        mixed back end takes them from the C++ closed form).
     """
 
     def __init__(self, zones: Sequence, n_capsules: int, radii: Sequence[float], lengths: Sequence[float], *,
-                 exact_within_m: float = 0.01, skip_pair=None) -> None:
+                 exact_within_m: float = 0.01, skip_pair=None, pairs: bool = True) -> None:
         import fcl
 
         self._fcl = fcl
@@ -118,74 +144,60 @@ class FclClearance:
         self.band = float(exact_within_m)
         self.m = int(n_capsules)
         self.radii = np.asarray(radii, float)
+        self._lengths = np.asarray(lengths, float)
         self._skip = skip_pair or (lambda i, j: False)
         made = [zone_fcl_object(z) for z in self.zones]
         self._zone_objs = [o for o, _ in made]
-        self._zone_geoms = [g for _, g in made]  # kept alive: contacts report geometries by identity
+        self._zone_geoms = [g for _, g in made]  # kept alive with their objects
         boxes = [zone_aabb(z) for z in self.zones]
         self._zlo = np.array([b[0] for b in boxes]).reshape(-1, 3)
         self._zhi = np.array([b[1] for b in boxes]).reshape(-1, 3)
+        self._zlo_l, self._zhi_l = self._zlo.tolist(), self._zhi.tolist()
+        spheres = [zone_bounding_sphere(z) for z in self.zones]
+        self._bc = np.array([c for c, _ in spheres]).reshape(-1, 3)
+        self._br = np.array([r for _, r in spheres])
         self._is_mesh = np.array([z.shape == "mesh" for z in self.zones], bool)
-        self._caps: list = []
-        self._proxies: list = []
-        self._lengths = np.asarray(lengths, float)
-        self._zone_at: dict[tuple, list[int]] = {}
-        for k, o in enumerate(self._zone_objs):
-            self._zone_at.setdefault(tuple(o.getTranslation().tolist()), []).append(k)
-        self._manager = fcl.DynamicAABBTreeCollisionManager()
-        self._manager.registerObjects(self._zone_objs)
-        self._build()
-        self._creq = fcl.CollisionRequest(num_max_contacts=1, enable_contact=False)
+        self._caps = [fcl.CollisionObject(fcl.Capsule(float(self.radii[i]), max(float(self._lengths[i]), 1e-9)),
+                                          fcl.Transform()) for i in range(self.m)]
+        self._pairs_on = bool(pairs)
+        iu = np.triu_indices(self.m, 1)
+        keep = np.array([not self._skip(int(i), int(j)) for i, j in zip(*iu)], bool)
+        self._pi, self._pj = iu[0][keep], iu[1][keep]
         self._dreq = fcl.DistanceRequest()
         self._sreq = fcl.DistanceRequest(enable_signed_distance=True)
         self._depth_req = fcl.CollisionRequest(num_max_contacts=64, enable_contact=True)
         self.n_exact = 0  # exact narrow-phase queries in the last call (for benchmarks)
 
-    def _build(self) -> None:
-        fcl = self._fcl
-        self._caps, self._proxies, self._geoms = [], [], []
-        for i in range(self.m):
-            L = max(float(self._lengths[i]), 1e-9)
-            cg = fcl.Capsule(float(self.radii[i]), L)
-            pg = fcl.Capsule(float(self.radii[i]) + self.band, L)
-            self._caps.append(fcl.CollisionObject(cg, fcl.Transform()))
-            self._proxies.append(fcl.CollisionObject(pg, fcl.Transform()))
-            self._geoms.append((cg, pg))
-        self._manager.registerObjects(self._proxies)
-        self._manager.setup()
-        self._skip_mask = np.array([[i == j or self._skip(i, j) for j in range(self.m)] for i in range(self.m)])
+    def lower_bounds(self, a: np.ndarray, b: np.ndarray, parts: np.ndarray | None = None) -> np.ndarray:
+        """Lower bounds (m, n_zones) [m] of the capsule-zone clearances, vectorised.
 
-    def _pairs(self, mid: list) -> tuple[list, list]:
-        """Candidate pairs of one broad-phase call: (capsule, zone) and (capsule, capsule).
+        ``parts``: which capsules ``a``/``b`` are (indices into the radii; default all).
 
-        The callback identifies objects by their translation (the capsules' are this tick's
-        mid-points, the zones' their fixed centres) rather than by a narrow-phase query, so
-        it costs one lookup per box-overlapping pair; static zone-zone pairs are dropped.
+        Distance from the capsule's axis segment to the centre of the zone's bounding sphere,
+        minus the sphere's and the capsule's radii: every point of the zone lies inside its
+        bounding sphere, so no point of the capsule can be closer to the zone than this (it is
+        negative, and so below any cutoff, whenever the capsule reaches into the sphere).
         """
-        zone_of, skip = self._zone_at, self._skip_mask
-        cap_of = {tuple(m): i for i, m in enumerate(mid)}
-        cz: list = []
-        cc: list = []
+        ab = b - a
+        ap = self._bc[None, :, :] - a[:, None, :]  # (m, k, 3)
+        L2 = np.einsum("ij,ij->i", ab, ab)
+        t = np.clip(np.einsum("ikj,ij->ik", ap, ab) / np.maximum(L2, 1e-30)[:, None], 0.0, 1.0)
+        q = ap - t[:, :, None] * ab[:, None, :]
+        d = np.sqrt(np.einsum("ikj,ikj->ik", q, q))
+        r = self.radii if parts is None else self.radii[parts]
+        return d - self._br[None, :] - r[:, None]
 
-        def cb(o1, o2, _):
-            t1, t2 = tuple(o1.getTranslation().tolist()), tuple(o2.getTranslation().tolist())
-            i, j = cap_of.get(t1), cap_of.get(t2)
-            if i is None and j is None:
-                return False  # zone-zone
-            if i is not None and j is not None:
-                if not skip[i, j]:
-                    cc.append((i, j))
-                return False
-            if i is None:
-                i, t1, t2 = j, t2, t1
-            for k in zone_of.get(t2, ()):
-                cz.append((i, k))
-            return False
+    def exact(self, i: int, k: int, a: np.ndarray, b: np.ndarray) -> float:
+        """Exact signed clearance [m] of capsule ``i`` on the segment (a, b) to zone ``k``."""
+        self._place(i, a, b)
+        return self._signed(self._caps[i], self._zone_objs[k], k, a, b)
 
-        self._manager.collide(None, cb)
-        return cz, cc
+    def _place(self, i: int, a: np.ndarray, b: np.ndarray) -> None:
+        ax, ay, az = (b - a).tolist()
+        L = math.sqrt(ax * ax + ay * ay + az * az)
+        self._caps[i].setTransform(self._fcl.Transform(capsule_quaternion(ax / L, ay / L, az / L), 0.5 * (a + b)))
 
-    def _signed(self, o1, o2, zone_k: int | None, cap_i: int | None, a=None, b=None) -> float:
+    def _signed(self, o1, o2, zone_k: int | None, a=None, b=None) -> float:
         fcl = self._fcl
         d = fcl.distance(o1, o2, self._dreq, fcl.DistanceResult())
         if d >= 0:
@@ -205,54 +217,44 @@ class FclClearance:
 
     def _in_box(self, a: np.ndarray, b: np.ndarray, k: int) -> bool:
         """Both segment ends inside zone k's box (necessary for lying inside the solid)."""
-        lo, hi = self._zlo[k], self._zhi[k]
-        return bool(np.all((a >= lo) & (a <= hi) & (b >= lo) & (b <= hi)))
+        lo, hi = self._zlo_l[k], self._zhi_l[k]
+        for p in (a.tolist(), b.tolist()):  # scalar maths: called for every exact mesh query
+            for c in range(3):
+                if not lo[c] <= p[c] <= hi[c]:
+                    return False
+        return True
 
     def __call__(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Clearances of capsules (a[i], b[i], radii[i]) to zones (m, n_zones) and to each other (m, m)."""
-        fcl = self._fcl
-        axis = (b - a).tolist()
-        mid = 0.5 * (a + b)
-        for i in range(self.m):
-            ax, ay, az = axis[i]
-            L = math.sqrt(ax * ax + ay * ay + az * az)
-            tf = fcl.Transform(capsule_quaternion(ax / L, ay / L, az / L), mid[i])
-            self._caps[i].setTransform(tf)
-            self._proxies[i].setTransform(tf)
-        self._manager.update(self._proxies)
-        cz, cc = self._pairs(mid.tolist())
-        # Lower bounds from axis-aligned boxes for everything, exact values for close pairs.
-        lo = np.minimum(a, b) - self.radii[:, None]
-        hi = np.maximum(a, b) + self.radii[:, None]
-        gap_z = np.linalg.norm(np.maximum(0.0, np.maximum(self._zlo[None] - hi[:, None],
-                                                          lo[:, None] - self._zhi[None])), axis=2)
-        z = np.maximum(gap_z, self.band)
-        gap_c = np.linalg.norm(np.maximum(0.0, np.maximum(lo[None] - hi[:, None], lo[:, None] - hi[None])),
-                               axis=2)
-        p = np.maximum(gap_c, self.band)
-        p[self._skip_mask] = np.inf
-        req, n_exact = self._creq, 0
-        exact = set()
-        for i, k in cz:
-            # Grown capsule touching the zone <=> clearance below the band: then query exactly.
-            if fcl.collide(self._proxies[i], self._zone_objs[k], req, fcl.CollisionResult()):
-                z[i, k] = self._signed(self._caps[i], self._zone_objs[k], k, i, a[i], b[i])
-                exact.add((i, k))
-                n_exact += 1
-        for i, j in cc:  # capsule-capsule distances are closed form in FCL: cheap, always exact
-            p[i, j] = p[j, i] = self._signed(self._caps[i], self._caps[j], None, None)
+        """Clearances of capsules (a[i], b[i], radii[i]) to zones (m, n_zones) and to each other (m, m).
+
+        Exact (python-fcl) for every pair whose lower bound is below the cutoff
+        ``exact_within_m``; the lower bound itself (>= the cutoff) for the others.
+        """
+        z = self.lower_bounds(a, b)
+        placed = np.zeros(self.m, bool)
+        n_exact = 0
+        for i, k in zip(*np.nonzero(z < self.band)):
+            i, k = int(i), int(k)
+            if not placed[i]:
+                self._place(i, a[i], b[i])
+                placed[i] = True
+            z[i, k] = self._signed(self._caps[i], self._zone_objs[k], k, a[i], b[i])
             n_exact += 1
+        p = np.full((self.m, self.m), np.inf)
+        if self._pairs_on and self._pi.size:
+            # Lower bound of two capsules: each lies in the sphere around its axis mid-point of
+            # radius half length + capsule radius.
+            mid = 0.5 * (a + b)
+            half = 0.5 * self._lengths + self.radii
+            pi, pj = self._pi, self._pj
+            lb = np.linalg.norm(mid[pi] - mid[pj], axis=1) - half[pi] - half[pj]
+            p[pi, pj] = p[pj, pi] = lb
+            for i, j in zip(pi[lb < self.band].tolist(), pj[lb < self.band].tolist()):
+                for q in (i, j):
+                    if not placed[q]:
+                        self._place(q, a[q], b[q])
+                        placed[q] = True
+                p[i, j] = p[j, i] = self._signed(self._caps[i], self._caps[j], None)
+                n_exact += 1
         self.n_exact = n_exact
-        # Inside-mesh check for parts whose box overlaps a mesh zone but got no contact.
-        if self._is_mesh.any():
-            inside_box = np.all((a[:, None] >= self._zlo[None]) & (a[:, None] <= self._zhi[None]) &
-                                (b[:, None] >= self._zlo[None]) & (b[:, None] <= self._zhi[None]), axis=2)
-            cand = np.argwhere(inside_box & self._is_mesh[None, :])
-            for i, k in cand:
-                if (int(i), int(k)) in exact:
-                    continue
-                zn = self.zones[k]
-                local = (0.5 * (a[i] + b[i]) - np.array(zn.center)) @ zn.rotation
-                if zn.mesh.contains(local):
-                    z[i, k] = self._signed(self._caps[i], self._zone_objs[k], int(k), int(i), a[i], b[i])
         return z, p

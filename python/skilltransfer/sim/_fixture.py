@@ -105,6 +105,26 @@ class SafetyFilter:
         self._names = self._monitor.zone_names
         self.interventions: list[Intervention] = []
         self._last: np.ndarray | None = None
+        # One-entry memos of the pure per-point queries: a parked or resting arm asks the same
+        # questions about the same point tick after tick (exact: same input, same answer).
+        self._pd_memo: tuple[bytes, tuple] | None = None
+        self._body_memo: tuple[bytes, tuple] | None = None
+
+    def _point_distance(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        key = p.tobytes()
+        if self._pd_memo is None or self._pd_memo[0] != key:
+            self._pd_memo = (key, self._monitor.point_distance(p))
+        return self._pd_memo[1]
+
+    def _body(self, p: np.ndarray) -> tuple[int, np.ndarray, np.ndarray | None]:
+        """(trocar status, shaft direction (1, 3), instrument zone clearances or None) at tip p."""
+        key = p.tobytes()
+        if self._body_memo is None or self._body_memo[0] != key:
+            _, dirs, status = self.trocar.inverse_batch(p[None, :], strict=False)
+            ok = status[0] == int(TrocarStatus.ok)
+            body = self._monitor(p[None, :], dirs).zone[0] if ok else None
+            self._body_memo = (key, (int(status[0]), dirs, body))
+        return self._body_memo[1]
 
     def reset(self, tip: np.ndarray, t: float = 0.0) -> np.ndarray:
         """Start a stream at ``tip``; returns the admissible start actually used.
@@ -125,9 +145,8 @@ class SafetyFilter:
         if self.trocar is not None:
             # The filter can only hold an admissible state: a shaft that starts inside a zone's
             # margin would be held there, so such a start is refused.
-            _, dirs, status = self.trocar.inverse_batch(q[None, :], strict=False)
-            if status[0] == int(TrocarStatus.ok):
-                body = self._monitor(q[None, :], dirs).zone[0]
+            status, _, body = self._body(q)
+            if status == int(TrocarStatus.ok):
                 bad = np.flatnonzero(body < self._monitor.margins - 1e-9)
                 if bad.size:
                     k = int(bad[np.argmin(body[bad] - self._monitor.margins[bad])])
@@ -153,12 +172,12 @@ class SafetyFilter:
         the tangential component is kept; a closest-point projection onto the margin surface
         then corrects the drift that the surface's curvature causes.
         """
-        d_cmd, _ = self._monitor.point_distance(cmd)
+        d_cmd = self._monitor.point_clearance(cmd)  # distances only: most commands violate nothing
         viol = d_cmd < self._required
         if not viol.any():
             return cmd, None, True
         first = self._names[int(np.argmin(np.where(viol, d_cmd - self._required, np.inf)))]
-        _, n_prev = self._monitor.point_distance(prev)
+        _, n_prev = self._point_distance(prev)
         delta = cmd - prev
         for _ in range(2):  # two sweeps settle a corner between two zones
             for j in np.flatnonzero(viol):
@@ -169,7 +188,7 @@ class SafetyFilter:
         # surfaces: snap onto them (from either side) along the normal.
         p = prev + delta
         for _ in range(3):
-            d, n = self._monitor.point_distance(p)
+            d, n = self._point_distance(p)
             for j in np.flatnonzero(viol):
                 p = p + (self._required[j] - d[j]) * n[j]
         p, _, ok = self._project(p)
@@ -179,7 +198,7 @@ class SafetyFilter:
         """Closest admissible point near p: (point, first violated zone, success)."""
         first = None
         for _ in range(self.max_iter):
-            d, n = self._monitor.point_distance(p)
+            d, n = self._point_distance(p)
             viol = d < self._required
             if not viol.any():
                 return p, first, True
@@ -188,7 +207,7 @@ class SafetyFilter:
                 first = self._names[k]
             for j in np.flatnonzero(viol):
                 p = p + (self._required[j] - d[j]) * n[j]
-        d, _ = self._monitor.point_distance(p)
+        d, _ = self._point_distance(p)
         return p, first, bool(np.all(d >= self._required - 1e-12))
 
     def step(self, t: float, tip: np.ndarray, force: np.ndarray | None = None,
@@ -218,13 +237,12 @@ class SafetyFilter:
             self._log(t, "fixture_hold", zone, cmd, hold, "no admissible projection")
             return hold, f
         if self.trocar is not None:
-            _, dirs, status = self.trocar.inverse_batch(p[None, :], strict=False)
-            if status[0] != int(TrocarStatus.ok):
-                self._log(t, "trocar_limit", None, cmd, hold, TrocarStatus(int(status[0])).name)
+            status, dirs, body = self._body(p)
+            if status != int(TrocarStatus.ok):
+                self._log(t, "trocar_limit", None, cmd, hold, TrocarStatus(status).name)
                 return hold, f
             # The whole instrument (shaft and jaws, through the trocar) must keep the margins;
             # the tip point itself is already on or outside the margin surface.
-            body = self._monitor(p[None, :], dirs).zone[0]
             bad = np.flatnonzero(body < self._monitor.margins - 1e-9)
             if bad.size:
                 self._log(t, "shaft_blocked", self._names[int(bad[0])], cmd, hold,

@@ -24,11 +24,12 @@ from ..validation import check_array, check_positive
 from ..errors import InvalidInputError, NotConvergedError
 from ._layout import INSTRUMENT, ORGAN_CENTER, TROCAR_POINTS, scene_arms, scene_trocar
 from ._scene import parked_tip
-from ._zones import ClearanceMonitor, ForbiddenZone, default_zones
+from ._zones import ClearanceChecker, ClearanceMonitor, ForbiddenZone, default_zones
 
 __all__ = ["plan_transition", "TransitionPlanner", "time_parameterise"]
 
 _SEEDED = False
+_PAIRS = ClearanceChecker([])  # instrument-instrument clearances only (closed form)
 
 #: Tip position bounds the planner samples in [m].
 PLANNING_BOUNDS = ((-0.12, -0.12, 0.02), (0.12, 0.12, 0.20))
@@ -77,14 +78,23 @@ class TransitionPlanner:
         if status[0] != int(TrocarStatus.ok):
             return False
         self._tips[0], self._dirs[0] = p, dirs[0]
-        c = self.monitor(self._tips, self._dirs)
-        if np.any(c.zone[0] < self.monitor.margins):
+        if self.monitor.backend in ("fast", "mixed"):
+            # Instrument pairs are the C++ closed form in these back ends: the zones are asked
+            # for the moving instrument only (the static others' zone clearances are not needed).
+            zone = self.monitor(self._tips[:1], self._dirs[:1]).zone[0]
+            if len(self.other_names):
+                g = INSTRUMENT
+                _, pair, jaw = _PAIRS.instrument_clearance(self._tips, self._dirs, g.shaft_length, g.shaft_radius,
+                                                           g.jaw_length, g.jaw_radius)
+        else:
+            c = self.monitor(self._tips, self._dirs)
+            zone, pair, jaw = c.zone[0], c.pair, c.jaw
+        if np.any(zone < self.monitor.margins):
             return False
-        d, _ = self.monitor.point_distance(p)
-        if np.any(d < self.required_tip):
+        if np.any(self.monitor.point_clearance(p) < self.required_tip):
             return False
         if len(self.other_names):
-            if np.min(c.pair[0, 1:]) < self.instrument_clearance_m or np.min(c.jaw[0, 1:]) < self.instrument_clearance_m:
+            if np.min(pair[0, 1:]) < self.instrument_clearance_m or np.min(jaw[0, 1:]) < self.instrument_clearance_m:
                 return False
         return True
 

@@ -9,11 +9,14 @@ every instrument part to every zone and between instruments.
 Back ends answering the same queries:
 
 * ``"fast"``: the C++ ``ClearanceChecker`` (~µs per tick), primitives only;
-* ``"fcl"``: python-fcl with BVH meshes and one broad-phase call per tick
-  (:class:`._fcl.FclClearance`): exact below ``exact_within_m``, a lower bound above;
+* ``"fcl"``: python-fcl for every zone and instrument pair (:class:`._fcl.FclClearance`):
+  a vectorised bounding-sphere lower bound for every pair, exact FCL distances for the pairs
+  whose bound is below ``exact_within_m``, the bound (>= ``exact_within_m``) for the others;
+* ``"mixed"``: primitive zones and instrument pairs through the C++ fast path, mesh zones
+  through the culled python-fcl query of ``"fcl"``;
 * ``"fcl_pairwise"``: python-fcl, every pair queried exactly (the reference; slow);
-* ``"auto"`` (default): ``"fast"`` when every zone is a primitive, ``"fcl"`` as soon as one is a
-  mesh. The safety filter and the planner's validity checker build their monitors this way.
+* ``"auto"`` (default): ``"fast"`` when every zone is a primitive, ``"mixed"`` as soon as one
+  is a mesh. The safety filter and the planner's validity checker build their monitors this way.
 
 Point queries (signed distance and outward normal of the tip, used by the safety filter) are
 answered by the C++ closed forms for primitives and by :meth:`TriangleMesh.point_distance` for
@@ -229,8 +232,10 @@ class Clearances:
     jaw: np.ndarray
 
 
+_ZERO_RADIUS = np.zeros(1)
+
 #: Back ends of :class:`ClearanceMonitor`.
-BACKENDS = ("auto", "fast", "fcl", "fcl_pairwise")
+BACKENDS = ("auto", "fast", "mixed", "fcl", "fcl_pairwise")
 
 
 class ClearanceMonitor:
@@ -240,23 +245,26 @@ class ClearanceMonitor:
     ----------
     zones : sequence of ForbiddenZone
     geometry : InstrumentGeometry
-    backend : {"auto", "fast", "fcl", "fcl_pairwise"}
-        ``"auto"``: C++ fast path if every zone is a primitive, python-fcl broad phase if any is
-        a mesh; ``"fast"`` (primitives only), ``"fcl"`` (broad phase, exact below
+    backend : {"auto", "fast", "mixed", "fcl", "fcl_pairwise"}
+        ``"auto"``: C++ fast path if every zone is a primitive, ``"mixed"`` (C++ for primitives
+        and instrument pairs, culled python-fcl for meshes) if any is a mesh; ``"fast"``
+        (primitives only), ``"fcl"`` (python-fcl for everything, culled: exact below
         ``exact_within_m``), ``"fcl_pairwise"`` (every pair exact; reference).
     exact_within_m : float
-        ``"fcl"`` only: clearances below this are exact, larger ones are lower bounds (>= it).
+        The cutoff of the culled python-fcl query (``"mixed"`` meshes, ``"fcl"``): clearances
+        below it are exact, larger ones are reported as lower bounds (>= it). Also the point
+        queries' exact band for meshes.
     """
 
     def __init__(self, zones: Sequence[ForbiddenZone], geometry: InstrumentGeometry = INSTRUMENT,
-                 backend: Literal["auto", "fast", "fcl", "fcl_pairwise"] = "auto",
+                 backend: Literal["auto", "fast", "mixed", "fcl", "fcl_pairwise"] = "auto",
                  exact_within_m: float = 0.01) -> None:
         if backend not in BACKENDS:
             raise InvalidInputError(f"backend: expected one of {list(BACKENDS)}, got {backend!r}")
         self.zones = list(zones)
         has_mesh = any(z.is_mesh for z in self.zones)
         if backend == "auto":
-            backend = "fcl" if has_mesh else "fast"
+            backend = "mixed" if has_mesh else "fast"
         if backend == "fast" and has_mesh:
             raise InvalidInputError("backend 'fast': the C++ fast path knows only primitive zones; "
                                     "use 'auto' or 'fcl' for mesh zones")
@@ -271,18 +279,27 @@ class ClearanceMonitor:
         self._mesh_idx = [k for k, z in enumerate(self.zones) if z.is_mesh]
         self._checker = ClearanceChecker([self.zones[k]._core for k in self._prim])
         if self._mesh_idx:
-            from ._fcl import zone_aabb
+            from ._fcl import zone_aabb, zone_bounding_sphere
 
             boxes = [zone_aabb(self.zones[k]) for k in self._mesh_idx]
             self._mesh_lo = np.array([lo for lo, _ in boxes])
             self._mesh_hi = np.array([hi for _, hi in boxes])
-        if backend in ("fcl", "fcl_pairwise"):
+            # "mixed": the primitives followed by each mesh's bounding sphere, so that one C++
+            # call gives exact primitive clearances and a lower bound for every mesh.
+            spheres = [zone_bounding_sphere(self.zones[k]) for k in self._mesh_idx]
+            self._bound_checker = ClearanceChecker(
+                [self.zones[k]._core for k in self._prim] +
+                [Zone(ZoneShape.sphere, c, np.eye(3), np.array([r, 0.0, 0.0]), 0.0) for c, r in spheres])
+            self._perm = np.argsort(np.array(self._prim + self._mesh_idx))  # checker column -> zone order
+        else:
+            self._bound_checker, self._perm = self._checker, np.arange(len(self.zones))
+        self._engine = None
+        if backend in ("mixed", "fcl", "fcl_pairwise"):
             import fcl
 
             self._fcl = fcl
             self._request = fcl.DistanceRequest()
             self._signed = fcl.DistanceRequest(enable_signed_distance=True)
-            self._engine = None
             if backend == "fcl_pairwise":
                 self._zone_objs = [z.fcl_object() for z in self.zones]
 
@@ -310,6 +327,23 @@ class ClearanceMonitor:
                     d[k], nrm[k] = self.zones[k].point_distance(p, self.exact_within_m)
         return d, nrm
 
+    def point_clearance(self, point: np.ndarray) -> np.ndarray:
+        """Signed distances (n_zones,) of a point to every zone, without normals (one C++ call
+        for the primitives; meshes as in :meth:`point_distance`)."""
+        p = np.asarray(point, float)
+        d = np.empty(len(self.zones))
+        if self._prim:
+            P = p[None, :]
+            d[self._prim] = self._checker.capsule_zone_clearance(P, P, _ZERO_RADIUS)[0]
+        if self._mesh_idx:
+            off = p - np.clip(p, self._mesh_lo, self._mesh_hi)
+            gap = np.sqrt(np.einsum("ij,ij->i", off, off))
+            d[self._mesh_idx] = gap
+            for j in np.flatnonzero(gap <= self.exact_within_m).tolist():
+                k = self._mesh_idx[j]
+                d[k] = self.zones[k].point_distance(p, self.exact_within_m)[0]
+        return d
+
     def __call__(self, tips: np.ndarray, directions: np.ndarray) -> Clearances:
         """Clearances for n instruments given tips (n, 3) and shaft directions (n, 3)."""
         tips = np.ascontiguousarray(tips, dtype=float)
@@ -320,6 +354,8 @@ class ClearanceMonitor:
             zone, pair, jaw = self._checker.instrument_clearance(
                 tips, directions, g.shaft_length, g.shaft_radius, g.jaw_length, g.jaw_radius)
             return Clearances(zone=zone, pair=pair, jaw=jaw)
+        if self.backend == "mixed":
+            return self._mixed(tips, directions)
         a, b, r = instrument_capsules(tips, directions, self.geometry)
         if self.backend == "fcl":
             if self._engine is None or self._engine.m != 2 * n:
@@ -338,6 +374,50 @@ class ClearanceMonitor:
         jaw = p4[1, :, 1, :].copy()
         np.fill_diagonal(pair, np.inf)
         np.fill_diagonal(jaw, np.inf)
+        return Clearances(zone=zone, pair=pair, jaw=jaw)
+
+    def _mixed(self, tips: np.ndarray, directions: np.ndarray) -> Clearances:
+        """C++ closed forms for primitive zones and instrument pairs; culled python-fcl for meshes.
+
+        One C++ call gives the primitive clearances, the instrument pairs and, through each
+        mesh's bounding sphere, a lower bound of every instrument-mesh clearance; only the
+        instrument parts (shaft, jaws) whose own bound is below ``exact_within_m`` get an exact
+        python-fcl query, the others report their bound (>= ``exact_within_m``).
+        """
+        g = self.geometry
+        n = tips.shape[0]
+        zc, pair, jaw = self._bound_checker.instrument_clearance(
+            tips, directions, g.shaft_length, g.shaft_radius, g.jaw_length, g.jaw_radius)
+        npr = len(self._prim)
+        zone = zc[:, self._perm]
+        bound = zc[:, npr:]
+        close = np.argwhere(bound < self.exact_within_m)
+        if close.size:
+            if self._engine is None or self._engine.m != 2 * n:
+                from ._fcl import FclClearance
+
+                r = np.concatenate([np.full(n, g.shaft_radius), np.full(n, g.jaw_radius)])
+                lengths = np.concatenate([np.full(n, g.shaft_length - g.jaw_length), np.full(n, g.jaw_length)])
+                self._engine = FclClearance([self.zones[k] for k in self._mesh_idx], 2 * n, r, lengths,
+                                            exact_within_m=self.exact_within_m, pairs=False)
+            a, b, _ = instrument_capsules(tips, directions, g)
+            eng = self._engine
+            rows = np.unique(close[:, 0])
+            parts = np.concatenate([rows, rows + n])
+            lb = np.full((2 * n, bound.shape[1]), np.inf)
+            lb[parts] = eng.lower_bounds(a[parts], b[parts], parts)
+            cut = self.exact_within_m
+            for j, k in close.tolist():
+                # The instrument's clearance is the smaller of its parts': query the part with
+                # the lower bound first; the other needs a query only if its bound is below both
+                # that value and the cutoff (otherwise it cannot be the minimum, or is not owed).
+                i1, i2 = (j, j + n) if lb[j, k] <= lb[j + n, k] else (j + n, j)
+                v = eng.exact(i1, k, a[i1], b[i1])
+                if lb[i2, k] < min(v, cut):
+                    v = min(v, eng.exact(i2, k, a[i2], b[i2]))
+                else:
+                    v = min(v, lb[i2, k])
+                zone[j, self._mesh_idx[k]] = v
         return Clearances(zone=zone, pair=pair, jaw=jaw)
 
     def _capsule_objects(self, a, b, r):
