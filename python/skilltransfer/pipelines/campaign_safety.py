@@ -40,7 +40,7 @@ __all__ = ["safety_run", "safety_campaign", "summarise_safety", "plot_safety", "
 FUNCTION = "skilltransfer.pipelines.campaign_safety:safety_run"
 PRELOAD = ("skilltransfer.pipelines.campaign_safety", "skilltransfer.sim._planning", "skilltransfer.sim._execute",
            "skilltransfer.scaffolding._learn", "skilltransfer.scaffolding._instantiate", "skilltransfer.synthetic",
-           "pybullet", "fcl", "ompl.base", "ompl.geometric")
+           "pybullet", "fcl", "ompl.base", "ompl.geometric", "skilltransfer.pipelines._safety_warm")
 FORCE_LIMIT_N = 4.0
 RATE_HZ = 150.0
 POOL_SIZE = 12
@@ -59,7 +59,7 @@ SPACE: dict[str, Any] = {
 }
 
 
-@functools.lru_cache(maxsize=4)
+@functools.lru_cache(maxsize=None)
 def _pool(seed: int):
     from ..synthetic import generate_knot_demonstrations
 

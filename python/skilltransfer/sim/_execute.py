@@ -154,13 +154,15 @@ def _run(demo, sim, arms, rate, safety, force_limit_n, progress, keep_scene) -> 
     # Current tip of every arm (applied this tick once its filter ran): the safety filter holds
     # a motion that would bring an instrument into contact with another one.
     current = {a: (filters[a]._last.copy() if safety else commanded[a][0].copy()) for a in arms}
+    others = {a: [b for b in arms if b != a] for a in arms}
+    fulcra = {a: np.array([sim.trocars[b].fulcrum for b in others[a]]) for a in arms}
     for i in range(n):
         for j, a in enumerate(arms):
             cmd = commanded[a][i]
             f = forces[a][i] if a in forces else None
             if safety:
-                o_tips = np.array([current[b] for b in arms if b != a])
-                o_dirs = o_tips - np.array([sim.trocars[b].fulcrum for b in arms if b != a])
+                o_tips = np.array([current[b] for b in others[a]])
+                o_dirs = o_tips - fulcra[a]
                 o_dirs /= np.linalg.norm(o_dirs, axis=1, keepdims=True)
                 p, f = filters[a].step(t[i], cmd, f, others=(o_tips, o_dirs))
                 current[a] = p

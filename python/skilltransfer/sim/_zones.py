@@ -25,6 +25,7 @@ meshes in every back end.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Iterable, Literal, Sequence
 
@@ -284,6 +285,7 @@ class ClearanceMonitor:
             boxes = [zone_aabb(self.zones[k]) for k in self._mesh_idx]
             self._mesh_lo = np.array([lo for lo, _ in boxes])
             self._mesh_hi = np.array([hi for _, hi in boxes])
+            self._mesh_boxes = [(k, lo.tolist(), hi.tolist()) for k, (lo, hi) in zip(self._mesh_idx, boxes)]
             # "mixed": the primitives followed by each mesh's bounding sphere, so that one C++
             # call gives exact primitive clearances and a lower bound for every mesh.
             spheres = [zone_bounding_sphere(self.zones[k]) for k in self._mesh_idx]
@@ -336,12 +338,13 @@ class ClearanceMonitor:
             P = p[None, :]
             d[self._prim] = self._checker.capsule_zone_clearance(P, P, _ZERO_RADIUS)[0]
         if self._mesh_idx:
-            off = p - np.clip(p, self._mesh_lo, self._mesh_hi)
-            gap = np.sqrt(np.einsum("ij,ij->i", off, off))
-            d[self._mesh_idx] = gap
-            for j in np.flatnonzero(gap <= self.exact_within_m).tolist():
-                k = self._mesh_idx[j]
-                d[k] = self.zones[k].point_distance(p, self.exact_within_m)[0]
+            x, y, z = p.tolist()
+            for k, lo, hi in self._mesh_boxes:  # scalar maths: 1-10 boxes, every filter step
+                dx = max(lo[0] - x, 0.0, x - hi[0])
+                dy = max(lo[1] - y, 0.0, y - hi[1])
+                dz = max(lo[2] - z, 0.0, z - hi[2])
+                gap = math.sqrt(dx * dx + dy * dy + dz * dz)
+                d[k] = gap if gap > self.exact_within_m else self.zones[k].point_distance(p, self.exact_within_m)[0]
         return d
 
     def __call__(self, tips: np.ndarray, directions: np.ndarray) -> Clearances:
@@ -391,8 +394,8 @@ class ClearanceMonitor:
         npr = len(self._prim)
         zone = zc[:, self._perm]
         bound = zc[:, npr:]
-        close = np.argwhere(bound < self.exact_within_m)
-        if close.size:
+        if bound.size and bound.min() < self.exact_within_m:
+            close = np.argwhere(bound < self.exact_within_m)
             if self._engine is None or self._engine.m != 2 * n:
                 from ._fcl import FclClearance
 
