@@ -13,6 +13,17 @@ in the tip box kept only when every instrument keeps every margin and touches no
 ticks of a safe operation: what the monitor sees while the filter does its job);
 ``safety.mesh_clearance_tick_any_pose`` uses every random tip (as ``bench_sim.zone_check_tick``
 does), so many ticks have instruments inside zones, where the contact-depth queries are dearer.
+
+One run of the safety campaign (``skilltransfer campaign safety``, run 0 of seed 0: learn,
+instantiate with OMPL, execute 1,741 ticks at 150 Hz with the safety filter on four arms):
+
+* ``safety.campaign_run``: the whole run (``safety_run``), wall time. Target of issue 14's
+  follow-up: <= 0.6 s CPU (medians of 20 campaign runs are in docs/safety.md);
+* ``safety.campaign_run_clearance``: the execution monitor's queries of that run (every 5th
+  tick, 300 of them, recorded while it ran: 4 instruments against the mock-up's primitives and the run's
+  extra zones, meshes among them) through the default monitor (``"mixed"``: C++ primitives and
+  pairs, bounding-sphere lower bounds, python-fcl only for mesh pairs below the 1 cm cutoff)
+  against the exhaustive python-fcl query of every pair (``"fcl_pairwise"``).
 """
 
 from __future__ import annotations
@@ -22,6 +33,7 @@ import numpy as np
 from benchmarks._harness import Benchmark
 
 TICKS = 40
+TICKS_RUN = 300  # recorded execution ticks replayed (every 5th of the run's first 1,500)
 ARMS = ("left", "right", "assistant", "endoscope")
 
 #: (name, centre [m], semi-axes [m], margin [m]) of the ten mesh zones.
@@ -89,4 +101,72 @@ BENCHMARKS = [
     Benchmark("safety.mesh_clearance_tick_any_pose", _broad, reference=_pairwise, setup=_setup(False),
               work=TICKS, unit="ticks", target="(no target: includes penetrating poses)",
               reference_name="python-fcl pair by pair"),
+]
+
+
+def _campaign_params():
+    from skilltransfer.pipelines.campaign_safety import safety_campaign
+
+    r = safety_campaign(1).runs[0]
+    return dict(r.params), r.seed
+
+
+def _campaign_run_setup():
+    from skilltransfer.pipelines import campaign_safety as cs
+
+    params, seed = _campaign_params()
+    cs._pool(int(params["pool_seed"]))
+    cs._template()
+    return params, seed
+
+
+def _campaign_run(arg):
+    from skilltransfer.pipelines.campaign_safety import safety_run
+
+    out = safety_run(*arg)
+    assert out["outcome"] == "executed" and out["zone_penetrations"] == 0
+
+
+def _recorded_ticks_setup():
+    """Run the campaign run once, recording what the execution monitor was asked."""
+    import skilltransfer.sim._execute as ex
+    from skilltransfer.pipelines.campaign_safety import safety_run
+    from skilltransfer.sim import ClearanceMonitor
+
+    seen: list = []
+
+    class Recording(ClearanceMonitor):
+        def __call__(self, tips, directions):
+            if not seen or seen[-1][0] is not self:
+                seen.append((self, []))
+            seen[-1][1].append((np.array(tips), np.array(directions)))
+            return super().__call__(tips, directions)
+
+    ex.ClearanceMonitor = Recording
+    try:
+        safety_run(*_campaign_params())
+    finally:
+        ex.ClearanceMonitor = ClearanceMonitor
+    mon, ticks = seen[-1]
+    ticks = ticks[::5][:TICKS_RUN]
+    assert len(ticks) == TICKS_RUN
+    assert mon.backend == "mixed" and any(z.is_mesh for z in mon.zones)
+    return (ClearanceMonitor(mon.zones), ClearanceMonitor(mon.zones, backend="fcl_pairwise"),
+            np.array([t for t, _ in ticks]), np.array([d for _, d in ticks]))
+
+
+def _replay(which: int):
+    def run(arg):
+        mon, tips, dirs = arg[which], arg[2], arg[3]
+        for i in range(tips.shape[0]):
+            mon(tips[i], dirs[i])
+    return run
+
+
+BENCHMARKS += [
+    Benchmark("safety.campaign_run", _campaign_run, setup=_campaign_run_setup, work=1, unit="runs",
+              target="<= 0.6 s CPU per run (goal)"),
+    Benchmark("safety.campaign_run_clearance", _replay(0), reference=_replay(1), setup=_recorded_ticks_setup,
+              work=TICKS_RUN, unit="ticks", target="(culled vs exhaustive, one campaign run)",
+              reference_name="python-fcl every pair"),
 ]

@@ -1,0 +1,46 @@
+"""The safety campaign's zone sampler: zones near the path, never over an instrument's entry pose."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from skilltransfer.pipelines.campaign_safety import KEEP_CLEAR_SLACK_M, extra_zones, keep_clear_poses
+from skilltransfer.sim import INSTRUMENT, ClearanceMonitor
+from skilltransfer.synthetic import ORGAN_ORIGIN, nominal_knot_primitives
+
+
+def _pose(yaw_deg, shift):
+    a = np.radians(yaw_deg)
+    T = np.eye(4)
+    T[:3, :3] = [[np.cos(a), -np.sin(a), 0], [np.sin(a), np.cos(a), 0], [0, 0, 1]]
+    T[:3, 3] = ORGAN_ORIGIN + np.asarray(shift)
+    return T
+
+
+def test_extra_zones_keep_clear_of_entry_and_goal_poses_and_still_cut_into_the_path():
+    rng = np.random.default_rng(3)
+    cut = placed = free_swallowed = 0
+    for trial in range(8):
+        nominal = nominal_knot_primitives(_pose(rng.uniform(-15, 15), rng.uniform(-0.02, 0.02, 3) * [1.5, 1, 0.5]))
+        path = np.concatenate(list(nominal.values()))
+        tips, dirs = keep_clear_poses(nominal)
+        assert tips.shape == (2 * len(nominal) + 1, 3)
+        zones = extra_zones(np.random.default_rng(trial), path, 4, keep_clear=(tips, dirs))
+        assert len(zones) == 4 and any(z.is_mesh for z in zones)
+        for z in zones:
+            # Independent check (python-fcl, every pair exactly): the instruments at those poses
+            # keep the zone's margin plus the slack.
+            # (One instrument per call: python-fcl's capsule-capsule distance does not return
+            # for coincident capsules, and consecutive primitives share their end poses.)
+            ref = ClearanceMonitor([z], backend="fcl_pairwise")
+            c = [ref(tips[i:i + 1], dirs[i:i + 1]).zone[0, 0] for i in range(len(tips))]
+            assert min(c) >= z.margin + KEEP_CLEAR_SLACK_M - 1e-9
+            # Some zones reach into the band the tip needs along the path (margin + jaw radius).
+            d = min(z.point_distance(p)[0] for p in path[::4])
+            cut += d < z.margin + INSTRUMENT.jaw_radius
+            placed += 1
+        # The same draws without the constraint swallow entry or goal poses now and then.
+        for z in extra_zones(np.random.default_rng(trial), path, 4):
+            free_swallowed += ClearanceMonitor([z])(tips, dirs).zone[:, 0].min() < z.margin
+    assert cut >= 0.1 * placed, (cut, placed)
+    assert free_swallowed > 0
