@@ -66,7 +66,7 @@ def _setup(safe_only: bool):
         f = np.array([TROCAR_POINTS[a] for a in ARMS])
         zones = mesh_zones()
         broad, pairwise = ClearanceMonitor(zones), ClearanceMonitor(zones, backend="fcl_pairwise")
-        assert broad.backend == "fcl" and all(z.mesh.n_triangles == 1280 for z in zones)
+        assert broad.backend == "mixed" and all(z.mesh.n_triangles == 1280 for z in zones)
         tips, dirs = [], []
         while len(tips) < TICKS:
             t = rng.uniform(WORKSPACE_BOX[0], WORKSPACE_BOX[1], size=(4, 3))

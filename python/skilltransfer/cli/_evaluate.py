@@ -24,6 +24,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--track", default="gestures", help="label track to compare with (default: gestures)")
     s.add_argument("--no-plots", action="store_true", help="skip the per-trial PNGs")
     s.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    s.add_argument("--loso", action="store_true",
+                   help="also leave one surgeon out (JIGSAWS trial names; the JIGSAWS template's LOSO_GRID): "
+                        "one campaign run per held-out surgeon into OUT/loso (resumable)")
+    s.add_argument("--executor", choices=("local", "ray"), default="local", help="--loso folds: local pool or Ray")
+    s.add_argument("--address", default=None, help="--loso with --executor ray: cluster address")
+    s.add_argument("--workers", type=int, default=None, help="--loso: processes (default: every core)")
     s.set_defaults(func=run)
 
 
@@ -43,5 +49,16 @@ def run(args: argparse.Namespace) -> int:
     rep = evaluate_segmentation(tpl, demos, names=[str(p) for p in args.trials], track=args.track,
                                 progress=progress)
     path = write_segmentation_report(rep, tpl, demos, args.out, plots=not args.no_plots)
-    print(json.dumps({"report": str(path), **rep.summary()}, indent=1))
+    out = {"report": str(path), **rep.summary()}
+    if args.loso:
+        from .._atomic import atomic_write_text
+        from ..experiments import make_executor
+        from ..pipelines.jigsaws_loso import run_loso_campaign
+
+        lo = run_loso_campaign(args.out / "loso", template=str(args.template), trials=[str(p) for p in args.trials],
+                               executor=make_executor(args.executor, workers=args.workers, address=args.address),
+                               progress=not args.quiet, track=args.track)
+        atomic_write_text(args.out / "loso.json", json.dumps(lo, indent=1, default=str))
+        out["leave_one_surgeon_out"] = {k: v for k, v in lo["pooled"].items() if k not in ("rejected", "per_tasklet")}
+    print(json.dumps(out, indent=1))
     return 0

@@ -5,7 +5,8 @@ da Vinci recordings, scored against the surgeons' own gesture labels, then execu
 2. Evaluate the shipped template's segmentation on all trials (acceptance, IoU, boundary
    errors; ``segmentation/report.json`` and a PNG per trial).
 3. Leave one surgeon out: tune a small grid of thresholds on the other surgeons, score the one
-   left out (``loso.json``): how the method does on a surgeon it never saw.
+   left out (``loso.json``; one campaign run per fold, :mod:`.jigsaws_loso`): how the method
+   does on a surgeon it never saw.
 4. Map each arm's PSM frame into the simulated two-arm scene (:func:`scene_mapping`), learn the
    knowledge base from the accepted trials, instantiate it at a shifted task frame and execute
    it in the two-arm scene (collisions, trocar limits; ``sim/``).
@@ -35,7 +36,7 @@ from .._atomic import atomic_write_text
 from ..demonstration import Demonstration
 from ..errors import DataFormatError, InvalidInputError
 from ..scaffolding import instantiate_task, learn_task, parse_template
-from ..scaffolding.evaluation import evaluate_segmentation, leave_one_group_out, write_segmentation_report
+from ..scaffolding.evaluation import evaluate_segmentation, write_segmentation_report
 from .knot import _collision_summary, _jsonable, sim_tools, template_text
 
 __all__ = [
@@ -149,7 +150,7 @@ def map_into_scene(demo: Demonstration, T_scene_psm: Mapping[str, np.ndarray], s
 def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *,
                     shift_m: Sequence[float] = (0.01, 0.005, 0.0), rate_hz: float = 150.0,
                     loso: bool = True, use_sim: bool = True, plots: bool = True,
-                    progress: bool = True) -> dict[str, Any]:
+                    progress: bool = True, loso_executor: Any = None) -> dict[str, Any]:
     """Run the JIGSAWS job (module docstring) and write its outputs into ``out_dir``.
 
     Parameters
@@ -164,7 +165,12 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
     rate_hz : float
         Controller rate [Hz].
     loso : bool
-        Run the leave-one-surgeon-out tuning (27 evaluations of every trial, ~1 min).
+        Run the leave-one-surgeon-out tuning as a campaign
+        (:func:`~skilltransfer.pipelines.jigsaws_loso.run_loso_campaign`: one run per held-out
+        surgeon, each evaluating the 27 candidates on the other surgeons' trials; ``loso/``).
+    loso_executor : executor, optional
+        Where the folds run (default: a local process pool on every core; or a
+        :class:`~skilltransfer.experiments.RayExecutor`).
     use_sim : bool
         Execute the instantiated knot in the two-arm scene (needs ``skilltransfer.sim``).
     plots : bool
@@ -211,7 +217,11 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
                               "rejected": s["rejected"]}
     if loso:
         t0 = time.perf_counter()
-        lo = leave_one_group_out(tpl, demos, groups, LOSO_GRID, progress=lambda m: say("loso " + m))
+        from .jigsaws_loso import run_loso_campaign
+
+        # One campaign run per held-out surgeon (journal and results under loso/; resumable).
+        lo = run_loso_campaign(out / "loso", template=JIGSAWS_TEMPLATE, data_dir=str(data_dir),
+                               executor=loso_executor, progress=progress)
         atomic_write_text(out / "loso.json", json.dumps(_jsonable(lo), indent=1))
         timings["loso_s"] = time.perf_counter() - t0
         p = lo["pooled"]
