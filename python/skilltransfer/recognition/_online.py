@@ -17,7 +17,11 @@ The state machine has the paper's three states:
 For ``clustered`` tasks (free-form recordings without one primitive order) the machine
 accumulates evidence instead: each finished movement adds, per task, the best log-likelihood
 per point among that task's primitives of the same arm (plus the log of the primitive's share);
-the task is identified when its evidence leads every other task by ``evidence_margin``.
+the task is identified when its evidence leads every other task by ``evidence_margin``. With
+``evidence_clip`` each movement adds its score *relative to that movement's best task*, bounded
+below by ``-evidence_clip`` (:func:`clipped_evidence`): one movement unlike anything in a task
+(a very negative log-likelihood under every one of its primitives) then costs that task at most
+the clip instead of deciding the whole trial.
 
 Every change of state is kept in :attr:`TaskRecognizer.events` and logged (``logging`` INFO).
 """
@@ -34,12 +38,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InvalidInputError
-from ._forward import ModelBank, WindowedForward
+from ._forward import ModelBank
 from ._library import TaskLibrary
-from ._resample import OnlineResampler, resample_to_count
+from ._resample import resample_to_count
 from ._segment_online import OnlineSegmenter
+from ._tick import closest_function, make_resampler, make_windowed_forward, resolve_backend
 
-__all__ = ["RecognitionState", "StateChange", "TaskRecognizer", "score_segment"]
+__all__ = ["RecognitionState", "StateChange", "TaskRecognizer", "clipped_evidence", "score_segment"]
 
 _log = logging.getLogger(__name__)
 
@@ -93,6 +98,26 @@ def score_segment(library: TaskLibrary, arm: str, points: np.ndarray, *, first_o
     return out
 
 
+def clipped_evidence(scores: Mapping[str, float], clip: float | None) -> dict[str, float]:
+    """One movement's evidence per task: ``max(score - best score, -clip)``.
+
+    ``clip=None`` returns the scores unchanged (the unbounded sum of log-likelihoods). The
+    winning task of the movement gets 0, every other task a penalty of at most ``clip`` nats
+    per point, so the summed evidence is a bounded-influence log-likelihood ratio.
+
+    Examples
+    --------
+    >>> clipped_evidence({"a": -3.0, "b": -4.5, "c": -40.0}, 5.0)
+    {'a': 0.0, 'b': -1.5, 'c': -5.0}
+    """
+    if clip is None:
+        return dict(scores)
+    if not scores:
+        return {}
+    best = max(scores.values())
+    return {k: max(v - best, -float(clip)) for k, v in scores.items()}
+
+
 class TaskRecognizer:
     """Feed live positions tick by tick; get the recognition state and guidance forces.
 
@@ -112,12 +137,19 @@ class TaskRecognizer:
         A guided primitive is finished when its arm stops beyond this share of its setpoints.
     evidence_margin : float
         Clustered tasks: lead (in summed log-likelihood per point) that identifies a task.
+    backend : {"auto", "cpp", "python"}
+        Numeric tick parts (Algorithm 1, windowed Forward, closest setpoint): the C++ twins
+        (``"auto"`` when built) or the Python reference; the decisions are the same code.
+    evidence_clip : float, optional
+        Clustered tasks: bound on one movement's evidence against a task (see
+        :func:`clipped_evidence`); ``None`` (default) sums the raw scores.
     """
 
     def __init__(self, library: TaskLibrary, guidance=None, *, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, min_samples: int = 4, smoothing_samples: int = 1,
                  window: int = 2, engage_fraction: float = 0.5, end_progress: float = 0.75,
-                 evidence_margin: float = 20.0) -> None:
+                 evidence_margin: float = 20.0, evidence_clip: float | None = None,
+                 backend: str = "auto") -> None:
         if len(library) == 0:
             raise InvalidInputError("library: has no tasks")
         self.library = library
@@ -126,6 +158,9 @@ class TaskRecognizer:
         self.engage_fraction = float(engage_fraction)
         self.end_progress = float(end_progress)
         self.evidence_margin = float(evidence_margin)
+        self.backend = resolve_backend(backend)
+        self._closest = closest_function(self.backend)
+        self.evidence_clip = None if evidence_clip is None else float(evidence_clip)
         self._seg_args = (min_speed_m_s, min_path_length_m, min_samples, smoothing_samples)
         # One bank of every primitive's position model (all tasks), in library order.
         self._index: list[tuple[str, int]] = []
@@ -144,6 +179,7 @@ class TaskRecognizer:
         self._trial = frames == {"trial"}  # positions relative to each arm's first sample
         self.radius_m = min(radii)
         self._setpoint_sets: dict[tuple[str, int], object] = {}
+        self._held: dict[tuple[str, int, str], int | None] = {}
         self.reset()
 
     # -- state -------------------------------------------------------------------------------
@@ -156,8 +192,8 @@ class TaskRecognizer:
         self.identified_task: str | None = None
         self.evidence = {t.name: 0.0 for t in self.library}
         self._seg: dict[str, OnlineSegmenter] = {}
-        self._res: dict[str, OnlineResampler] = {}
-        self._wf: dict[str, WindowedForward] = {}
+        self._res: dict[str, object] = {}
+        self._wf: dict[str, object] = {}
         self._buf: dict[str, list[np.ndarray]] = {}
         self._start_pt: dict[str, np.ndarray] = {}
         self._travel: dict[str, float] = {}
@@ -172,8 +208,8 @@ class TaskRecognizer:
     def _arm(self, arm: str) -> None:
         if arm not in self._seg:
             self._seg[arm] = OnlineSegmenter(*self._seg_args)
-            self._res[arm] = OnlineResampler(self.radius_m)
-            self._wf[arm] = WindowedForward(self.bank, self.window)
+            self._res[arm] = make_resampler(self.radius_m, self.backend)
+            self._wf[arm] = make_windowed_forward(self.bank, self.window, self.backend)
             self._buf[arm] = []
             self._n[arm] = 0
 
@@ -235,17 +271,13 @@ class TaskRecognizer:
         prims = self.library[self.task].primitives
         i = self.primitive
         if prims[i].arm != arm:
-            # The other instrument is held on its own path: its last primitive before the
-            # current one (or, before its first, the next one it will perform).
-            before = [j for j in range(i) if prims[j].arm == arm]
-            after = [j for j in range(i + 1, len(prims)) if prims[j].arm == arm]
-            if not before and not after:
+            i = self._held_primitive(self.task, i, arm)
+            if i is None:
                 return np.zeros(3)
-            i = before[-1] if before else after[0]
         sps = self._setpoints(self.task, i)
         if i == self.primitive:
-            d = np.einsum("ij,ij->i", sps.positions - x, sps.positions - x)
-            self._progress = float(np.argmin(d)) / max(len(d) - 1, 1)
+            n = len(sps.positions)
+            self._progress = self._closest(sps.positions, x)[0] / max(n - 1, 1)
         prev = self._prev.get(arm)
         v = np.zeros(3) if prev is None or t_s <= prev[0] else (x - prev[1]) / (t_s - prev[0])
         law = self._laws.get(arm)
@@ -256,6 +288,18 @@ class TaskRecognizer:
             law.reset(sps)
             self._law_set[arm] = sps
         return law.tick(t_s, x, v, sps)
+
+    def _held_primitive(self, task: str, i: int, arm: str) -> int | None:
+        """While primitive ``i`` of ``task`` is guided, the other instrument ``arm`` is held on
+        its own path: its last primitive before ``i`` (or, before its first, the next one it
+        will perform); ``None`` if the task never uses ``arm``. Cached: asked every tick."""
+        key = (task, i, arm)
+        if key not in self._held:
+            prims = self.library[task].primitives
+            before = [j for j in range(i) if prims[j].arm == arm]
+            after = [j for j in range(i + 1, len(prims)) if prims[j].arm == arm]
+            self._held[key] = before[-1] if before else (after[0] if after else None)
+        return self._held[key]
 
     def _on_moving(self, arm: str, x: np.ndarray) -> None:
         new = self._res[arm].push(x)
@@ -304,25 +348,24 @@ class TaskRecognizer:
             if start is not None:
                 self._buf[arm].extend(self._res[arm].push(start))
             return
+        if self.state is RecognitionState.GUIDANCE:
+            # Under guidance the end of a primitive is a matter of position, not of movement
+            # classification: the arm has come to rest near the end of its setpoints. Any end
+            # of a run counts, accepted or not: physiological tremor makes the speed dip below
+            # the threshold mid-movement, which splits one primitive into an accepted run that
+            # stops short and twitch-sized remainders; if only accepted runs could finish a
+            # primitive, guidance would stay on it and pull the arm back while it performs the
+            # next one.
+            self._guided_end(arm)
+            return
         if not ev.accepted:
             # "to ignore very small or very short movements" (Section II-A): a twitch changes
-            # nothing, in any state.
+            # nothing while searching or identifying.
             return
         pts = np.asarray(self._buf[arm]) if self._buf[arm] else None
         if self._res[arm].last_point is not None and len(self._buf[arm]) >= 2:
             pts = np.asarray(self._buf[arm])
         if pts is None or len(pts) < 2:
-            return
-        if self.state is RecognitionState.GUIDANCE:
-            task = self.library[self.task]
-            p = task.primitives[self.primitive]
-            if p.arm == arm and self._progress >= self.end_progress:
-                if self.primitive + 1 < len(task.primitives):
-                    self._change(RecognitionState.GUIDANCE, f"primitive {self.primitive} done",
-                                 task.name, self.primitive + 1)
-                    self._progress = 0.0
-                else:
-                    self._change(RecognitionState.SEARCH, f"task {task.name!r} completed: guidance released")
             return
         clustered = [t for t in self.library if t.structure == "clustered"]
         if clustered:
@@ -334,6 +377,19 @@ class TaskRecognizer:
                       else f"a {arm} movement came before the expected {nxt.arm} primitive")
             self._change(RecognitionState.SEARCH, reason)
         self._search(arm, pts)
+
+    def _guided_end(self, arm: str) -> None:
+        """A run of ``arm`` ended under guidance: advance past a finished primitive."""
+        task = self.library[self.task]
+        p = task.primitives[self.primitive]
+        if p.arm != arm or self._progress < self.end_progress:
+            return
+        if self.primitive + 1 < len(task.primitives):
+            self._change(RecognitionState.GUIDANCE, f"primitive {self.primitive} done",
+                         task.name, self.primitive + 1)
+            self._progress = 0.0
+        else:
+            self._change(RecognitionState.SEARCH, f"task {task.name!r} completed: guidance released")
 
     def _search(self, arm: str, pts: np.ndarray) -> None:
         scores = score_segment(self.library, arm, pts, first_only=True)
@@ -348,8 +404,14 @@ class TaskRecognizer:
                          f"{first.full_threshold:.2f})", best, 1)
 
     def _accumulate(self, arm: str, pts: np.ndarray) -> None:
-        scores = score_segment(self.library, arm, pts, first_only=False)
-        for k, (s, _) in scores.items():
+        raw = score_segment(self.library, arm, pts, first_only=False)
+        if self.evidence_clip is None:
+            scores = {k: s for k, (s, _) in raw.items()}
+        else:
+            # A task without a primitive of this arm cannot explain the movement (as offline).
+            scores = clipped_evidence({k: raw[k][0] if k in raw else -1e3 for k in self.evidence},
+                                      self.evidence_clip)
+        for k, s in scores.items():
             self.evidence[k] += s
         ranked = sorted(self.evidence.items(), key=lambda kv: -kv[1])
         lead = ranked[0][1] - (ranked[1][1] if len(ranked) > 1 else -math.inf)
