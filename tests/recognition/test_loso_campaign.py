@@ -55,7 +55,7 @@ def test_select_decision_prefers_the_rule_that_wins_on_the_inner_trials():
     outlier = [(1.0, {"a": -100.0, "b": -1.0})] + [(t, {"a": -1.0, "b": -3.0}) for t in (2.0, 3.0, 4.0)]
     clean = [(t, {"a": -1.0, "b": -2.0}) for t in (1.0, 2.0, 3.0, 4.0, 5.0, 6.0)]
     inner = [("a", 12.0, outlier), ("a", 18.0, clean)]
-    sel = select_decision(inner, clips=(None, 5.0), margins=(1.0, 5.0), persists=(1,))
+    sel = select_decision(inner, clips=(None, 5.0), margins=(1.0, 5.0))
     # Raw sums get "outlier" wrong (a = -103, b = -10); clipped at 5 both trials are right.
     assert sel["clip"] == 5.0 and sel["inner_full_correct"] == 2
     # Margin 5 or 1 nats: either way "outlier" is called "b" at
@@ -66,35 +66,8 @@ def test_select_decision_prefers_the_rule_that_wins_on_the_inner_trials():
 
 def test_select_decision_keeps_the_cautious_margin_on_ties():
     ev = [(t, {"a": -1.0, "b": -3.0}) for t in (1.0, 2.0, 3.0)]
-    sel = select_decision([("a", 30.0, ev)], clips=(None,), margins=(1.0, 2.0, 4.0), persists=(1,))
+    sel = select_decision([("a", 30.0, ev)], clips=(None,), margins=(1.0, 2.0, 4.0))
     assert sel["clip"] is None and sel["margin"] == 4.0  # all three identify at t <= 10
-
-
-def test_persistence_turns_a_wrong_early_call_into_a_right_later_one():
-    # Totals after each movement (a, b): (0, -3), (-4, -3), (-8, -3), (-12, -3).
-    ev = [(1.0, {"a": 0.0, "b": -3.0})] + [(t, {"a": -4.0, "b": 0.0}) for t in (2.0, 3.0, 4.0)]
-    assert decide(ev, None, 2.0, 1) == ("b", "a", 1.0)  # a leads by 3 at once: wrong
-    # b leads by 1 after movement 2 (streak 1), by 5 after movement 3 (streak 2).
-    assert decide(ev, None, 2.0, 2) == ("b", "b", 3.0)
-    assert decide(ev, None, 2.0, 3) == ("b", "b", 4.0)
-    assert decide(ev, None, 2.0, 4) == ("b", None, None)  # b never leads 4 in a row
-
-
-def test_select_decision_charges_wrong_calls_and_picks_margin_and_persistence_together():
-    # flip: totals (a, b) = (0, -5), (-6, -5), (-12, -5), (-18, -5); steady: b gains 1 a movement.
-    flip = [(1.0, {"a": 0.0, "b": -5.0})] + [(t, {"a": -6.0, "b": 0.0}) for t in (2.0, 3.0, 4.0)]
-    steady = [(t, {"a": -1.0, "b": 0.0}) for t in (1.0, 2.0, 3.0, 4.0)]
-    inner = [("b", 12.0, flip), ("b", 12.0, steady)]  # first third: t <= 4
-    # Margin alone: 2 or 4 nats call flip "a" at t=1 (wrong) and steady "b" in time: 1 - 1 = 0;
-    # 6 nats wait for flip (b at t=3) and never call steady (its lead reaches 4): 1.
-    one = select_decision(inner, clips=(None,), margins=(2.0, 4.0, 6.0), persists=(1,))
-    assert (one["persist"], one["margin"]) == (1, 6.0)
-    assert one["inner_online_first_third"] == 1 and one["inner_online_wrong"] == 0
-    # With persistence: (k, margin) = (4, 4) -> flip never, steady at 4: 1; (3, 4) -> flip at 4
-    # (lead 13, b led after 3 movements), steady at 4: 2 (the ties after it keep it).
-    sel = select_decision(inner, clips=(None,), margins=(2.0, 4.0, 6.0), persists=(1, 2, 3, 4))
-    assert (sel["persist"], sel["margin"]) == (3, 4.0)
-    assert sel["inner_online_first_third"] == 2 and sel["inner_online_wrong"] == 0
 
 
 # -- the campaign on a real subset ------------------------------------------------------------
@@ -144,7 +117,7 @@ def test_loso_runs_as_a_campaign_and_reruns_skip(subset, tmp_path, capsys):
     assert rep["online_correct"] == sum(r["identified_task"] == r["task"] for r in rep["trials"])
     fold = rep["folds"][0]
     assert fold["selected_inner_trials"] == 8  # the inner folds saw only B and C
-    assert math.isfinite(fold["evidence_margin"]) and fold["evidence_persist"] >= 1
+    assert math.isfinite(fold["evidence_margin"])
     journal = read_journal(tmp_path / "campaign" / "runs.jsonl")
     assert [r["status"] for r in journal] == ["ok"] and journal[0]["held_out"] == "D"
     assert (tmp_path / "report.json").is_file() and (tmp_path / "online.png").is_file()
@@ -170,8 +143,9 @@ def test_held_out_labels_do_not_reach_the_selection(subset, tmp_path):
         dst.write_bytes(p.read_bytes())
     a = run_fold(_fold_params(subset.resolve(), "D"), 0)
     b = run_fold(_fold_params(swapped.resolve(), "D"), 0)
-    keys = ("evidence_clip", "evidence_margin", "evidence_persist", "selected_inner_online_first_third",
-            "selected_inner_online_wrong", "selected_inner_full_correct")
+    # The whole selection record (the choice and the inner counts it was made on) is the same.
+    keys = ("evidence_clip", "evidence_margin", "selected_inner_trials", "selected_inner_full_correct",
+            "selected_inner_online_first_third")
     assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
     def flip(task: str) -> str:
         return TASKS[1 - TASKS.index(task)]

@@ -178,29 +178,3 @@ def test_inter_replay_is_the_same_with_either_backend(demos, inter_library):
     assert len(a.events) >= 1
     for k in a.evidence:
         assert a.evidence[k] == pytest.approx(b.evidence[k], rel=1e-12, abs=1e-12)
-
-
-@pytest.mark.parametrize("persist", [1, 2, 3, 4])
-def test_live_persistence_rule_is_the_offline_decide(library, persist, monkeypatch):
-    # Scripted per-movement scores (totals a, b: (0, -3), (-4, -3), (-8, -3), (-12, -3)): the
-    # state machine must identify what the inner selection's offline rule says, when it says it.
-    from skilltransfer.pipelines.recognition_loso import decide
-    from skilltransfer.recognition import _online
-
-    a, b = library.names[:2]
-    script = [{a: 0.0, b: -3.0}] + [{a: -4.0, b: 0.0}] * 3
-    others = {k: -1e3 for k in library.names if k not in (a, b)}
-    rec = TaskRecognizer(library, None, evidence_margin=2.0, evidence_persist=persist, **SEGMENTATION)
-    for i, sc in enumerate(script):
-        full = {**sc, **others}
-        monkeypatch.setattr(_online, "score_segment", lambda *_a, _s=full, **_k: {k: (v, 0) for k, v in _s.items()})
-        rec._t = float(i + 1)
-        rec._accumulate("left", np.zeros((2, 3)))
-    want = decide([(float(i + 1), {**sc, **others}) for i, sc in enumerate(script)], None, 2.0, persist)[1:]
-    assert (rec.identified_task, rec.identified_at_s) == want
-    assert want == {1: (a, 1.0), 2: (b, 3.0), 3: (b, 4.0), 4: (None, None)}[persist]
-
-
-def test_persistence_must_be_positive(library):
-    with pytest.raises(InvalidInputError, match="evidence_persist"):
-        TaskRecognizer(library, None, evidence_persist=0)

@@ -33,7 +33,7 @@ import numpy as np
 from .._atomic import atomic_open, atomic_write_text
 from ..errors import InvalidInputError
 
-__all__ = ["JIGSAWS_TASKS", "CLIP_GRID", "MARGIN_GRID", "PERSIST_GRID", "find_trials", "loso_campaign", "run_fold",
+__all__ = ["JIGSAWS_TASKS", "CLIP_GRID", "MARGIN_GRID", "find_trials", "loso_campaign", "run_fold",
            "run_loso", "select_decision", "segment_evidence", "decide"]
 
 JIGSAWS_TASKS = ("Knot_Tying", "Needle_Passing", "Suturing")
@@ -44,10 +44,6 @@ CLIP_GRID: tuple[float | None, ...] = (None, 20.0, 10.0, 5.0, 2.0, 1.0)
 #: Candidate online margins [summed nats per point] of the inner selection (the previous fixed
 #: value, 20, is the largest).
 MARGIN_GRID: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0)
-#: Candidate persistence counts (movements in a row the leader must have led; 1: margin only).
-PERSIST_GRID: tuple[int, ...] = (1, 2, 3, 4, 6, 8)
-#: Cost of one wrong online identification against one correct early one in the selection.
-WRONG_CALL_COST = 1.0
 
 
 def find_trials(root: str | pathlib.Path) -> dict[str, list[tuple[str, pathlib.Path]]]:
@@ -108,24 +104,13 @@ def segment_evidence(rec, demo) -> list[tuple[float, dict[str, float]]]:
 
 
 def decide(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | None,
-           margin: float, persist: int = 1) -> tuple[str | None, str | None, float | None]:
+           margin: float) -> tuple[str | None, str | None, float | None]:
     """Full-trial decision and online identification from per-movement scores.
 
     Returns ``(task of the whole trial, identified task, identification time [s])`` under the
     recognizer's rule: each movement adds, per task, its score relative to the best task of
     that movement, bounded below by ``-clip`` (``clip=None``: the raw score); a task is
-    identified once its sum leads every other by ``margin`` and it has been the leader after
-    each of the last ``persist`` movements.
-
-    Examples
-    --------
-    Totals after each movement: (a, b) = (0, -3), (-4, -3), (-8, -3).
-
-    >>> ev = [(1.0, {"a": 0.0, "b": -3.0}), (2.0, {"a": -4.0, "b": 0.0}), (3.0, {"a": -4.0, "b": 0.0})]
-    >>> decide(ev, None, 2.0)        # a leads by 3 after the first movement
-    ('b', 'a', 1.0)
-    >>> decide(ev, None, 2.0, 2)     # b leads after movements 2 and 3, by 5 after the 3rd
-    ('b', 'b', 3.0)
+    identified once its sum leads every other by ``margin``.
     """
     from ..recognition import clipped_evidence
 
@@ -134,30 +119,24 @@ def decide(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | 
     names = list(evidence[0][1])
     total = dict.fromkeys(names, 0.0)
     ident: tuple[str | None, float | None] = (None, None)
-    leader, streak = None, 0
     for t, sc in evidence:
         for k, v in clipped_evidence(sc, clip).items():
             total[k] += v
         ranked = sorted(total.values(), reverse=True)
         lead = ranked[0] - (ranked[1] if len(ranked) > 1 else -math.inf)
-        now = max(total, key=total.get)
-        streak = streak + 1 if now == leader else 1
-        leader = now
-        if ident[0] is None and lead >= margin and streak >= persist:
-            ident = (now, t)
+        if ident[0] is None and lead >= margin:
+            ident = (max(total, key=total.get), t)
     return max(total, key=total.get), ident[0], ident[1]
 
 
 def select_decision(inner: Sequence[tuple[str, float, list]], *, clips: Sequence[float | None] = CLIP_GRID,
-                    margins: Sequence[float] = MARGIN_GRID, persists: Sequence[int] = PERSIST_GRID,
-                    wrong_cost: float = WRONG_CALL_COST) -> dict[str, Any]:
-    """Choose the clip (full-trial accuracy) and then the online margin and persistence together
-    on inner-fold trials ``[(true task, duration [s], evidence), ...]``.
+                    margins: Sequence[float] = MARGIN_GRID) -> dict[str, Any]:
+    """Choose the clip (full-trial accuracy) and then the online margin (correct within the first
+    third) on inner-fold trials ``[(true task, duration [s], evidence), ...]``.
 
-    The online pair maximises (trials identified correctly within the first third) minus
-    ``wrong_cost`` x (trials identified as the wrong task, at any time). Ties go to the earlier
-    entry of ``clips`` (the raw rule first) and to the *larger* persistence, then the larger
-    margin (the cautious pair).
+    Ties go to the earlier entry of ``clips`` (the raw rule first) and to the *larger* margin
+    (the cautious one): the selection prefers the previous behaviour unless the inner folds
+    show a gain.
     """
     if not inner:
         raise InvalidInputError("inner folds: no trials to select the decision rule on")
@@ -166,21 +145,16 @@ def select_decision(inner: Sequence[tuple[str, float, list]], *, clips: Sequence
         n = sum(decide(ev, c, math.inf)[0] == y for y, _, ev in inner)
         if n > best_full:
             best_clip, best_full = c, n
-    best: tuple[float, float, int, int, int] | None = None  # (objective, margin, k, early, wrong)
-    for k in sorted(persists, reverse=True):
-        for m in sorted(margins, reverse=True):
-            early = wrong = 0
-            for y, dur, ev in inner:
-                _, task, t = decide(ev, best_clip, m, k)
-                early += int(task == y and t is not None and t <= dur / 3)
-                wrong += int(task is not None and task != y)
-            obj = early - wrong_cost * wrong
-            if best is None or obj > best[0]:
-                best = (obj, m, k, early, wrong)
-    assert best is not None
-    return {"clip": best_clip, "margin": best[1], "persist": best[2], "inner_trials": len(inner),
-            "inner_full_correct": best_full, "inner_online_first_third": best[3],
-            "inner_online_wrong": best[4]}
+    best_m, best_early = None, -1
+    for m in sorted(margins, reverse=True):
+        n = 0
+        for y, dur, ev in inner:
+            _, k, t = decide(ev, best_clip, m)
+            n += int(k == y and t is not None and t <= dur / 3)
+        if n > best_early:
+            best_m, best_early = m, n
+    return {"clip": best_clip, "margin": best_m, "inner_trials": len(inner),
+            "inner_full_correct": best_full, "inner_online_first_third": best_early}
 
 
 # -- one campaign run: one held-out surgeon ---------------------------------------------------
@@ -219,8 +193,7 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
             inner += [(t, float(d.duration), segment_evidence(rec, d))
                       for (t, s, _), d in demos.items() if s == s_in]
         sel = select_decision(inner)
-        rparams.update(evidence_clip=sel["clip"], evidence_margin=sel["margin"],
-                       evidence_persist=sel["persist"])
+        rparams.update(evidence_clip=sel["clip"], evidence_margin=sel["margin"])
         out.update({f"selected_{k}": v for k, v in sel.items()})
     rec = _train(demos, train_s, rparams)
     rows = []
@@ -238,7 +211,6 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
     out.update(_counts(rows, online))
     out["evidence_clip"] = rec.evidence_clip
     out["evidence_margin"] = rec.evidence_margin
-    out["evidence_persist"] = rec.evidence_persist
     out["trials"] = json.dumps(rows)
     return out
 
@@ -338,9 +310,8 @@ def aggregate(records: Sequence[Mapping[str, Any]], *, params: Mapping[str, Any]
     ok = [r for r in records if r.get("status") == "ok"]
     rows = [row for r in ok for row in json.loads(r["trials"])]
     keys = ("held_out", "n_trials", "full_correct", "online_correct", "online_first_third",
-            "online_fraction_median", "evidence_clip", "evidence_margin", "evidence_persist",
-            "selected_inner_trials", "selected_inner_full_correct",
-            "selected_inner_online_first_third", "selected_inner_online_wrong")
+            "online_fraction_median", "evidence_clip", "evidence_margin", "selected_inner_trials",
+            "selected_inner_full_correct", "selected_inner_online_first_third")
     folds = [{k: r.get(k) for k in keys if k in r} for r in ok]
     report: dict[str, Any] = {"job": "recognition_loso", "params": dict(params or {}),
                               "surgeons": sorted(r["held_out"] for r in ok), "folds": folds,

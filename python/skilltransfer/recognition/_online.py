@@ -143,17 +143,13 @@ class TaskRecognizer:
     evidence_clip : float, optional
         Clustered tasks: bound on one movement's evidence against a task (see
         :func:`clipped_evidence`); ``None`` (default) sums the raw scores.
-    evidence_persist : int
-        Clustered tasks: the leader must also have led after each of the last
-        ``evidence_persist`` movements (itself included) before it is identified; 1 (default)
-        identifies on the margin alone.
     """
 
     def __init__(self, library: TaskLibrary, guidance=None, *, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, min_samples: int = 4, smoothing_samples: int = 1,
                  window: int = 2, engage_fraction: float = 0.5, end_progress: float = 0.75,
                  evidence_margin: float = 20.0, evidence_clip: float | None = None,
-                 evidence_persist: int = 1, backend: str = "auto") -> None:
+                 backend: str = "auto") -> None:
         if len(library) == 0:
             raise InvalidInputError("library: has no tasks")
         self.library = library
@@ -165,9 +161,6 @@ class TaskRecognizer:
         self.backend = resolve_backend(backend)
         self._closest = closest_function(self.backend)
         self.evidence_clip = None if evidence_clip is None else float(evidence_clip)
-        if int(evidence_persist) < 1:
-            raise InvalidInputError(f"evidence_persist: expected an integer >= 1, got {evidence_persist!r}")
-        self.evidence_persist = int(evidence_persist)
         self._seg_args = (min_speed_m_s, min_path_length_m, min_samples, smoothing_samples)
         # One bank of every primitive's position model (all tasks), in library order.
         self._index: list[tuple[str, int]] = []
@@ -203,7 +196,6 @@ class TaskRecognizer:
         self.identified_at_s: float | None = None
         self.identified_task: str | None = None
         self.evidence = {t.name: 0.0 for t in self.library}
-        self._streak = 0  # movements in a row after which the current evidence leader led
         self._seg: dict[str, OnlineSegmenter] = {}
         self._res: dict[str, object] = {}
         self._wf: dict[str, object] = {}
@@ -468,12 +460,10 @@ class TaskRecognizer:
             self.evidence[k] += s
         ranked = sorted(self.evidence.items(), key=lambda kv: -kv[1])
         lead = ranked[0][1] - (ranked[1][1] if len(ranked) > 1 else -math.inf)
-        self._streak = self._streak + 1 if self.task == ranked[0][0] else 1
         if self.state is RecognitionState.SEARCH:
             self._change(RecognitionState.IDENTIFY, f"evidence leader {ranked[0][0]!r}", ranked[0][0])
         elif self.task != ranked[0][0]:
             self._change(RecognitionState.IDENTIFY, f"evidence leader now {ranked[0][0]!r}", ranked[0][0])
-        if (self.identified_at_s is None and lead >= self.evidence_margin
-                and self._streak >= self.evidence_persist):
+        if self.identified_at_s is None and lead >= self.evidence_margin:
             self._identified(ranked[0][0])
             _log.info("t=%.3f s: task %r identified (evidence lead %.1f)", self._t, ranked[0][0], lead)

@@ -60,10 +60,6 @@ class ChmmRecognizer(Recognizer):
         Bound on one movement's evidence against a task [nats per point], whole trials and
         online alike (:func:`~skilltransfer.recognition.clipped_evidence`); ``None`` sums the
         raw scores (the default: the choice of three of the five folds).
-    evidence_persist : int
-        Online, clustered tasks: the evidence leader must have led after each of the last
-        ``evidence_persist`` movements before it is identified (1, the default: the margin
-        alone).
     threshold_margin : float
         Margin [nats per point] below the training movements' likelihoods for the thresholds of
         eqs. (9) and (11).
@@ -77,7 +73,6 @@ class ChmmRecognizer(Recognizer):
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
                  evidence_margin: float = 3.0, evidence_clip: float | None = None,
-                 evidence_persist: int = 1,
                  threshold_margin: float = 10.0,
                  arms: Sequence[str] | None = None,
                  library: TaskLibrary | None = None) -> None:
@@ -93,7 +88,6 @@ class ChmmRecognizer(Recognizer):
                            "smoothing_samples": int(smoothing_samples)}
         self.evidence_margin = float(evidence_margin)
         self.evidence_clip = None if evidence_clip is None else float(evidence_clip)
-        self.evidence_persist = int(evidence_persist)
         self.threshold_margin = float(threshold_margin)
         self.arms = list(arms) if arms is not None else None
         self.library_ = library if library is not None else TaskLibrary()
@@ -143,8 +137,7 @@ class ChmmRecognizer(Recognizer):
         self._check()
         offline = self.classify(demonstration)
         rec = TaskRecognizer(self.library_, None, evidence_margin=self.evidence_margin,
-                             evidence_clip=self.evidence_clip,
-                             evidence_persist=self.evidence_persist, min_samples=4, **self.seg_params)
+                             evidence_clip=self.evidence_clip, min_samples=4, **self.seg_params)
         arms = self.arms or [a for a in demonstration.arm_names
                              if any(a in t.arms for t in self.library_)]
         t = demonstration[arms[0]].time
