@@ -37,7 +37,8 @@ from ..demonstration import Demonstration
 from ..errors import DataFormatError, InvalidInputError
 from ..scaffolding import instantiate_task, learn_task, parse_template
 from ..scaffolding.evaluation import evaluate_segmentation, write_segmentation_report
-from .knot import _collision_summary, _jsonable, sim_tools, template_text
+from ._report import collision_summary, jsonable
+from .knot import sim_tools, template_text
 
 __all__ = [
     "JIGSAWS_TEMPLATE",
@@ -222,7 +223,7 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
         # One campaign run per held-out surgeon (journal and results under loso/; resumable).
         lo = run_loso_campaign(out / "loso", template=JIGSAWS_TEMPLATE, data_dir=str(data_dir),
                                executor=loso_executor, progress=progress)
-        atomic_write_text(out / "loso.json", json.dumps(_jsonable(lo), indent=1))
+        atomic_write_text(out / "loso.json", json.dumps(jsonable(lo), indent=1))
         timings["loso_s"] = time.perf_counter() - t0
         p = lo["pooled"]
         report["leave_one_surgeon_out"] = {
@@ -261,7 +262,7 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
                                "knot site (organ top + 35 mm) -/+ 12 mm in x; PSM axes kept"}
     report["instantiation"] = {"learned_from": kb.n_accepted, "task_shift_m": shift.tolist(),
                                "T_world_task": T_task.tolist(), "duration_s": inst.trajectory.duration,
-                               "schedule": _jsonable(inst.schedule)}
+                               "schedule": jsonable(inst.schedule)}
     say(f"learned from {kb.n_accepted} accepted trials; instantiated with the task frame shifted by "
         f"{np.round(shift * 1e3, 1).tolist()} mm ({inst.trajectory.duration:.1f} s)")
     if execute is not None:
@@ -269,8 +270,8 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
         try:
             sim_report = execute(inst.trajectory, scene="two_arm", organ_position=tuple(organ),
                                  rate_hz=rate_hz, out_dir=out / "sim")
-            report["simulation"] = _jsonable(sim_report, max_len=256)
-            report["collisions"] = _collision_summary(sim_report)
+            report["simulation"] = jsonable(sim_report, max_len=256)
+            report["collisions"] = collision_summary(sim_report)
             report["trocar_limits"] = {**trocar_check(inst.trajectory),
                                        "rcm_error_max_m": sim_report.get("rcm_error_max_m"),
                                        "safety_interventions": (sim_report.get("interventions") or {}).get("total")}
@@ -285,7 +286,7 @@ def run_jigsaws_job(data_dir: str | pathlib.Path, out_dir: str | pathlib.Path, *
         report["simulation"] = {"skipped": note}
     timings["total_s"] = time.perf_counter() - t_all
     report["timings"] = timings
-    atomic_write_text(out / "report.json", json.dumps(_jsonable(report, max_len=64), indent=1))
+    atomic_write_text(out / "report.json", json.dumps(jsonable(report, max_len=64), indent=1))
     say(f"wrote {out}/report.json in {timings['total_s']:.1f} s")
     return report
 

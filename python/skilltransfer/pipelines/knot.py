@@ -13,7 +13,7 @@ import json
 import pathlib
 import sys
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -23,6 +23,7 @@ from ..errors import InvalidInputError, SkillTransferError
 from ..scaffolding import InstantiatedTask, LearnResult, instantiate_task, learn_task, load_template
 from ..scaffolding import parse_template
 from ..scaffolding._instantiate import Planner
+from ._report import collision_summary, jsonable
 
 __all__ = ["DEFAULT_SHIFT_M", "KNOT_TEMPLATE", "path_deviation", "run_knot_job", "sim_tools", "template_text"]
 
@@ -99,42 +100,6 @@ def _planner_from_sim(plan_transition: Callable, scene: str, organ_position: Seq
             raise InvalidInputError(f"planner failed: {type(exc).__name__}: {exc}") from None
 
     return planner
-
-
-def _collision_summary(sim_report: Any) -> dict[str, Any]:
-    """Collision counts and the closest instrument pair of a :func:`execute_trajectory` report.
-
-    ``total``/``instrument_contacts``/``zone_penetrations``: ticks with contact (issue 5 asks for
-    zero); ``min_instrument_clearance_m``: smallest shaft-shaft/shaft-jaw clearance of any pair
-    (jaw-to-jaw contact at thread handovers is allowed and not counted).
-    """
-    if not isinstance(sim_report, Mapping):
-        return {"total": None}
-    col = sim_report.get("collisions", {})
-    col = col if isinstance(col, Mapping) else {"total": col}
-    pairs = sim_report.get("instrument_pairs", {}) or {}
-    out: dict[str, Any] = {k: col.get(k) for k in ("total", "instrument_contacts", "zone_penetrations")}
-    if pairs:
-        name = min(pairs, key=lambda k: pairs[k])
-        out["min_instrument_clearance_m"] = float(pairs[name])
-        out["closest_pair"] = name
-    return out
-
-
-def _jsonable(v: Any, max_len: int = 64) -> Any:
-    if isinstance(v, np.ndarray):
-        if v.size > max_len:
-            return {"shape": list(v.shape), "min": float(v.min()), "max": float(v.max())}
-        return np.round(v, 9).tolist()
-    if isinstance(v, (np.floating, np.integer)):
-        return v.item()
-    if isinstance(v, float):
-        return round(v, 9)
-    if isinstance(v, Mapping):
-        return {str(k): _jsonable(x, max_len) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x, max_len) for x in v]
-    return v
 
 
 def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 0,
@@ -274,13 +239,13 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
     report: dict[str, Any] = {
         "job": "knot", "task": tpl.name, "seed": seed, "n_demos": n_demos,
         "non_compliant_fraction": non_compliant_fraction, "counts": counts, "demonstrations": demo_rows,
-        "features": {tid: _jsonable(f) for tid, f in kb.features.items()},
-        "timing_learned": _jsonable(kb.timing),
+        "features": {tid: jsonable(f) for tid, f in kb.features.items()},
+        "timing_learned": jsonable(kb.timing),
         "general_knowledge": kb.general,
         "instantiation": {"organ_shift_m": shift.tolist(), "T_world_organ": T_new.tolist(), "rate_hz": rate_hz,
-                          "duration_s": inst.trajectory.duration, "schedule": _jsonable(inst.schedule),
-                          "transitions": _jsonable(inst.transitions), "planner": sim_note if planner else "direct",
-                          "generators": _jsonable(inst.generator_info)},
+                          "duration_s": inst.trajectory.duration, "schedule": jsonable(inst.schedule),
+                          "transitions": jsonable(inst.transitions), "planner": sim_note if planner else "direct",
+                          "generators": jsonable(inst.generator_info)},
         "deviation_from_nominal": deviation,
         "outputs": ["report.json", "trajectory.npz", kb_json.name, kb_npz.name,
                     "events.png", "segmentation.png", "instantiated.png"],
@@ -290,9 +255,9 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
         try:
             sim_report = execute(inst.trajectory, scene="four_arm", organ_position=organ_centre,
                                  rate_hz=rate_hz, out_dir=out / "sim")
-            report["simulation"] = _jsonable(sim_report, max_len=256)
+            report["simulation"] = jsonable(sim_report, max_len=256)
             report["outputs"] += [f"sim/{p.name}" for p in sorted((out / "sim").glob("*")) if p.is_file()]
-            report["collisions"] = _collision_summary(sim_report)
+            report["collisions"] = collision_summary(sim_report)
             c = report["collisions"]
             clear = (f", min instrument clearance {c['min_instrument_clearance_m'] * 1e3:.2f} mm "
                      f"({c['closest_pair']})" if c.get("min_instrument_clearance_m") is not None else "")
@@ -309,6 +274,6 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
     timings["total_s"] = time.perf_counter() - t_all
     timings["learn_per_demo_s"] = timings["learn_s"] / max(n_demos, 1)
     report["timings"] = timings
-    atomic_write_text(out / "report.json", json.dumps(_jsonable(report, max_len=64), indent=1))
+    atomic_write_text(out / "report.json", json.dumps(jsonable(report, max_len=64), indent=1))
     say(f"wrote {out}/report.json, trajectory.npz and 3 PNGs in {timings['total_s']:.1f} s")
     return report
