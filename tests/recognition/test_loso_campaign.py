@@ -143,7 +143,10 @@ def test_held_out_labels_do_not_reach_the_selection(subset, tmp_path):
         dst.write_bytes(p.read_bytes())
     a = run_fold(_fold_params(subset.resolve(), "D"), 0)
     b = run_fold(_fold_params(swapped.resolve(), "D"), 0)
-    assert (a["evidence_clip"], a["evidence_margin"]) == (b["evidence_clip"], b["evidence_margin"])
+    # The whole selection record (the choice and the inner counts it was made on) is the same.
+    keys = ("evidence_clip", "evidence_margin", "selected_inner_trials", "selected_inner_full_correct",
+            "selected_inner_online_first_third")
+    assert {k: a[k] for k in keys} == {k: b[k] for k in keys}
     def flip(task: str) -> str:
         return TASKS[1 - TASKS.index(task)]
 
