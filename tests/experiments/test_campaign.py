@@ -101,3 +101,32 @@ def test_safety_campaign_identical_on_both_executors_and_safe(tmp_path, ray_loca
         assert r["outcome"] == "executed" or r["refusal_reason"]
         if r["outcome"] == "executed":
             assert r["iv_force_refused"] > 0  # the force pushes were refused
+
+
+IDENT = "skilltransfer.experiments.examples:process_identity"
+
+
+@pytest.mark.parametrize("kind", ["local", "ray"])
+def test_every_run_gets_a_fresh_process_forked_from_a_reused_warm_server(tmp_path, kind, request):
+    executor = LocalExecutor(2) if kind == "local" else (request.getfixturevalue("ray_local"), RayExecutor())[1]
+    runs = grid({"crash": [False]}, seeds=list(range(8)))
+    res = run_campaign(Campaign("ident", IDENT, runs), tmp_path, executor=executor, progress=False)
+    ok = [r for r in res.records if r["status"] == "ok"]
+    assert len(ok) == 8
+    assert {r["calls_in_process"] for r in ok} == {1}  # no run sees another run's module state
+    assert len({r["pid"] for r in ok}) == 8
+    # Forked from a warm server that is reused (one per pool, one per Ray worker), not a new
+    # interpreter per run.
+    assert {r["parent_is_forkserver"] for r in ok} == {True}
+    assert len({r["parent_pid"] for r in ok}) <= 2
+
+
+@pytest.mark.parametrize("kind", ["local", "ray"])
+def test_a_run_that_kills_its_process_is_an_error_record_and_the_rest_go_on(tmp_path, kind, request):
+    executor = LocalExecutor(2) if kind == "local" else (request.getfixturevalue("ray_local"), RayExecutor())[1]
+    runs = [RunSpec("crash", {"crash": True}, 0)] + grid({"crash": [False]}, seeds=[1, 2, 3])
+    res = run_campaign(Campaign("crash", IDENT, runs), tmp_path, executor=executor, progress=False)
+    bad = next(r for r in res.records if r["run_id"] == "crash")
+    assert bad["status"] == "error" and bad["error"].startswith("BrokenProcessPool")
+    assert bad["param.crash"] is True
+    assert sum(r["status"] == "ok" for r in res.records) == 3

@@ -1,21 +1,29 @@
 """Executors of campaign runs: a local process pool (default) and Ray.
 
-Both run every run in a process that has run nothing else (local: a fork of a clean
-``forkserver`` per run; Ray: ``max_calls=1`` workers), because some libraries keep global
-random state (OMPL's seed can only be set before its first random number): a run's result then
-depends on its parameters and seed only, not on which worker ran what before it, and the same
-seeds give the same results on either executor.
+Both run every run in a process that has run nothing else: a fork of a clean, warm
+``forkserver`` (one per local pool; on Ray, one per Ray worker, started by the worker's first
+run and reused by every later one), because some libraries keep global random state (OMPL's
+seed can only be set before its first random number): a run's result then depends on its
+parameters and seed only, not on which worker ran what before it, and the same seeds give the
+same results on either executor. The forkserver imports the campaign's ``preload`` modules
+once, so a run pays for a fork, not for a fresh interpreter importing pybullet, OMPL and
+python-fcl and rebuilding its caches (which ``max_calls=1`` Ray workers did: 2.47 s of CPU
+per safety run against 1.5 s on the local pool).
 """
 
 from __future__ import annotations
 
 import multiprocessing as mp
 import os
+import queue
+import threading
+from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures.process import BrokenProcessPool
 from collections.abc import Iterator, Sequence
 from typing import Any
 
 from ..errors import InvalidInputError
-from ._campaign import RunSpec, execute_run
+from ._campaign import RunSpec, _scalar, execute_run
 
 __all__ = ["LocalExecutor", "RayExecutor", "make_executor"]
 
@@ -25,8 +33,63 @@ def _call(args: tuple) -> dict:
     return execute_run(function, run_id, params, seed)
 
 
+class ForkSlot:
+    """One run at a time, each in a new fork of this process's warm ``forkserver``.
+
+    A slot is a one-process pool that replaces its process after every run. A run that kills
+    its process (a segfault in a native library, ``os._exit``) becomes an error record of that
+    run (a slot runs one run at a time, so the culprit is known) and the slot starts a new pool;
+    ``multiprocessing.Pool`` would wait for that run's result forever.
+
+    Parameters
+    ----------
+    preload : sequence of str
+        Modules the forkserver imports once. A process has one forkserver, shared by its slots:
+        the first slot to start it decides the preload. Preloading only saves time (runs are
+        deterministic), so a later campaign with another preload gives the same results.
+    """
+
+    def __init__(self, preload: Sequence[str] = ()) -> None:
+        self.preload = tuple(preload)
+        self._pool: ProcessPoolExecutor | None = None
+
+    def run(self, function: str, run_id: str, params: dict, seed: int) -> dict:
+        """The run's record (never raises)."""
+        if self._pool is None:
+            ctx = mp.get_context("forkserver")
+            ctx.set_forkserver_preload(["skilltransfer.experiments._campaign", *self.preload])
+            self._pool = ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1)
+        try:
+            return self._pool.submit(_call, (function, run_id, dict(params), seed)).result()
+        except BrokenProcessPool as exc:
+            self.close()
+            rec: dict[str, Any] = {"run_id": run_id, "seed": int(seed)}
+            rec.update({f"param.{k}": _scalar(v) for k, v in params.items()})
+            rec.update({"status": "error", "error": f"BrokenProcessPool: the run's process died ({exc})"[:500],
+                        "wall_s": 0.0, "cpu_s": 0.0})
+            return rec
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=False, cancel_futures=True)
+            self._pool = None
+
+
+#: The Ray worker's slot: created by the worker's first run, reused by every later one.
+_RAY_SLOT: ForkSlot | None = None
+
+
+def run_in_fresh_fork(function: str, run_id: str, params: dict, seed: int,
+                      preload: Sequence[str] = ()) -> dict:
+    """The Ray task body: one run in a new fork of this worker's warm forkserver."""
+    global _RAY_SLOT
+    if _RAY_SLOT is None:
+        _RAY_SLOT = ForkSlot(preload)
+    return _RAY_SLOT.run(function, run_id, params, seed)
+
+
 class LocalExecutor:
-    """Process pool on this machine.
+    """Process pool on this machine: ``workers`` :class:`ForkSlot` s fed by as many threads.
 
     Parameters
     ----------
@@ -46,11 +109,42 @@ class LocalExecutor:
         """Yield one record per run as runs finish (in completion order)."""
         if not runs:
             return
-        ctx = mp.get_context("forkserver")
-        ctx.set_forkserver_preload(["skilltransfer.experiments._campaign", *preload])
-        args = [(function, r.run_id, dict(r.params), r.seed) for r in runs]
-        with ctx.Pool(min(self.workers, len(runs)), maxtasksperchild=1) as pool:
-            yield from pool.imap_unordered(_call, args, chunksize=1)
+        todo: queue.SimpleQueue = queue.SimpleQueue()
+        for r in runs:
+            todo.put(r)
+        done: queue.SimpleQueue = queue.SimpleQueue()
+        stop = threading.Event()
+
+        def feed() -> None:
+            slot = ForkSlot(preload)
+            try:
+                while not stop.is_set():
+                    try:
+                        r = todo.get_nowait()
+                    except queue.Empty:
+                        return
+                    done.put(slot.run(function, r.run_id, dict(r.params), r.seed))
+            except BaseException as exc:  # noqa: BLE001 - handed to the caller's thread
+                done.put(exc)
+            finally:
+                slot.close()
+                done.put(None)
+
+        threads = [threading.Thread(target=feed, daemon=True) for _ in range(min(self.workers, len(runs)))]
+        for t in threads:
+            t.start()
+        running = len(threads)
+        try:
+            while running:
+                item = done.get()
+                if item is None:
+                    running -= 1
+                elif isinstance(item, BaseException):
+                    raise item
+                else:
+                    yield item
+        finally:
+            stop.set()  # an interrupted campaign (Ctrl-C) starts no new run
 
 
 class RayExecutor:
@@ -96,8 +190,9 @@ class RayExecutor:
             return
         self._init()
         ray = self._ray
-        task = ray.remote(max_calls=1, num_cpus=1)(execute_run)
-        pending = [task.remote(function, r.run_id, dict(r.params), r.seed) for r in runs]
+        task = ray.remote(num_cpus=1)(run_in_fresh_fork)
+        pre = tuple(preload)
+        pending = [task.remote(function, r.run_id, dict(r.params), r.seed, pre) for r in runs]
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             for ref in done:

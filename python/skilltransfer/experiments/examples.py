@@ -10,7 +10,9 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["noisy_quadratic", "planned_transition"]
+__all__ = ["noisy_quadratic", "planned_transition", "process_identity"]
+
+_CALLS = 0
 
 
 def noisy_quadratic(params: dict[str, Any], seed: int) -> dict[str, Any]:
@@ -46,3 +48,24 @@ def planned_transition(params: dict[str, Any], seed: int) -> dict[str, Any]:
     length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
     return {"path_length_m": length, "n_samples": int(len(t)),
             "digest": hashlib.sha1(np.round(p, 9).tobytes()).hexdigest()[:16]}
+
+
+def process_identity(params: dict[str, Any], seed: int) -> dict[str, Any]:
+    """The run's process id, its parent's, and how many runs this process has run (with this one).
+
+    What the executor tests use to show that every run gets a process of its own
+    (``calls_in_process`` is always 1) forked from a reused warm server (few distinct parents).
+    """
+    import os
+
+    global _CALLS
+    _CALLS += 1
+    if params.get("crash"):
+        os._exit(3)  # a native crash: the process dies without a Python exception
+    try:  # Linux: the parent's command line says whether it is a multiprocessing forkserver
+        with open(f"/proc/{os.getppid()}/cmdline", "rb") as f:
+            parent_is_forkserver = b"forkserver" in f.read()
+    except OSError:
+        parent_is_forkserver = None
+    return {"pid": os.getpid(), "parent_pid": os.getppid(), "calls_in_process": _CALLS,
+            "parent_is_forkserver": parent_is_forkserver}
