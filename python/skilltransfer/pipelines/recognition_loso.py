@@ -96,9 +96,10 @@ def segment_evidence(rec, demo) -> list[tuple[float, dict[str, float]]]:
     frame = next(iter(lib)).frame
     arms = rec.arms or [a for a in demo.arm_names if any(a in t.arms for t in lib)]
     t0 = float(demo[arms[0]].time[0])
+    feats = rec._features(demo, arms)
     out = []
-    for m in movement_segments(demo, rec._segmenter(), arms, frame=frame):
-        sc = score_segment(lib, m.arm, m.points, first_only=False)
+    for m in movement_segments(demo, rec._segmenter(), arms, frame=frame, features=feats):
+        sc = score_segment(lib, m.arm, m.points, first_only=False, extras=m.extras)
         out.append((float(m.t_end) - t0, {k: (sc[k][0] if k in sc else -1e3) for k in lib.names}))
     return out
 

@@ -11,6 +11,7 @@ twins through :func:`make_resampler`, :func:`make_windowed_forward`, :func:`clos
 """
 
 from ._chmm import FitInfo, GaussianCHMM, fit_chmm, left_right_init, with_pseudo_time
+from ._features import FEATURES, arm_features, resample_with_features
 from ._forward import ModelBank, WindowedForward
 from ._gmr import gmr
 from ._library import FRAMES, PrimitiveModel, TaskLibrary, TaskLibraryError, TaskModel
@@ -21,6 +22,7 @@ from ._tick import closest_setpoint, make_resampler, make_windowed_forward
 from ._train import MovementSegment, default_segmenter, movement_segments, segment_features, train_task
 
 __all__ = [
+    "FEATURES",
     "FRAMES",
     "FitInfo",
     "GaussianCHMM",
@@ -37,6 +39,7 @@ __all__ = [
     "TaskModel",
     "TaskRecognizer",
     "WindowedForward",
+    "arm_features",
     "clipped_evidence",
     "closest_setpoint",
     "default_segmenter",
@@ -48,6 +51,7 @@ __all__ = [
     "movement_segments",
     "resample_equidistant",
     "resample_to_count",
+    "resample_with_features",
     "score_segment",
     "segment_features",
     "train_task",

@@ -22,6 +22,7 @@ import numpy as np
 from ..storage import load_model, model_paths, save_model
 from ..errors import DataFormatError, InvalidInputError
 from ._chmm import GaussianCHMM
+from ._features import check_features, n_extra
 
 __all__ = ["PrimitiveModel", "TaskModel", "TaskLibrary", "TaskLibraryError",
            "LIBRARY_FORMAT", "LIBRARY_VERSION", "FRAMES"]
@@ -80,6 +81,18 @@ class PrimitiveModel:
             self._position.append(self.chmm.marginal((0, 1, 2)))
         return self._position[0]
 
+    @property
+    def observation_chmm(self) -> GaussianCHMM:
+        """Every observation dimension but the pseudo-time (position, then the task's extra
+        ``features``); the position marginal when the task has none."""
+        d = self.chmm.n_dims
+        if d == 4:
+            return self.position_chmm
+        if len(self._position) < 2:
+            self.position_chmm  # noqa: B018 - fills slot 0
+            self._position.append(self.chmm.marginal(tuple(range(d - 1))))
+        return self._position[1]
+
 
 @dataclass(frozen=True)
 class TaskModel:
@@ -101,6 +114,9 @@ class TaskModel:
         grouped into primitive types per arm (recognition only; no fixed order).
     info : dict
         Provenance (demonstrations used, rejected ones and why).
+    features : tuple of str
+        Extra observation dimensions between the position and the pseudo-time (``gripper``,
+        ``axis``); empty: the paper's position-only CHMMs.
     """
 
     name: str
@@ -110,6 +126,7 @@ class TaskModel:
     frame: str = "absolute"
     structure: str = "ordered"
     info: Mapping[str, Any] = field(default_factory=dict)
+    features: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         if not self.name or not isinstance(self.name, str):
@@ -120,6 +137,13 @@ class TaskModel:
             raise InvalidInputError(f"frame: expected one of {FRAMES}, got {self.frame!r}")
         if self.structure not in ("ordered", "clustered"):
             raise InvalidInputError(f"structure: expected 'ordered' or 'clustered', got {self.structure!r}")
+        object.__setattr__(self, "features", check_features(self.features))
+        d = 4 + n_extra(self.features)
+        bad = [i for i, p in enumerate(self.primitives) if p.chmm.n_dims != d]
+        if bad:
+            raise InvalidInputError(f"task {self.name!r}: primitive {bad[0]} has "
+                                    f"{self.primitives[bad[0]].chmm.n_dims}-D observations, expected {d} "
+                                    f"(position, features {list(self.features)}, pseudo-time)")
 
     @property
     def arms(self) -> tuple[str, ...]:
@@ -171,7 +195,7 @@ class TaskLibrary:
                               "length_m": float(p.length_m), "weight": float(p.weight)})
             tasks.append({"name": t.name, "n_points": int(t.n_points), "radius_m": float(t.radius_m),
                           "frame": t.frame, "structure": t.structure, "info": dict(t.info),
-                          "primitives": prims})
+                          "features": list(t.features), "primitives": prims})
         jpath, _ = model_paths(path)
         jpath.parent.mkdir(parents=True, exist_ok=True)
         return save_model(path, LIBRARY_FORMAT, LIBRARY_VERSION, {"tasks": tasks})
@@ -207,9 +231,12 @@ class TaskLibrary:
                         str(p["arm"]), chmm, np.asarray(p["setpoints"], float),
                         np.asarray(p["setpoint_covariances"], float), float(p["full_threshold"]),
                         float(p["window_threshold"]), float(p["length_m"]), float(p.get("weight", 1.0))))
-                task = TaskModel(str(t["name"]), tuple(prims), int(t["n_points"]), float(t["radius_m"]),
-                                 str(t.get("frame", "absolute")), str(t.get("structure", "ordered")),
-                                 dict(t.get("info", {})))
+                try:
+                    task = TaskModel(str(t["name"]), tuple(prims), int(t["n_points"]), float(t["radius_m"]),
+                                     str(t.get("frame", "absolute")), str(t.get("structure", "ordered")),
+                                     dict(t.get("info", {})), tuple(t.get("features", ())))
+                except InvalidInputError as exc:
+                    raise TaskLibraryError(f"{where}: {exc}") from None
                 tasks[task.name] = task
         except TaskLibraryError:
             raise

@@ -40,6 +40,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ._forward import ModelBank
 from ._library import TaskLibrary
+from ._features import n_extra, resample_with_features
 from ._resample import resample_to_count
 from ._segment_online import OnlineSegmenter
 from ._tick import closest_function, make_resampler, make_windowed_forward, resolve_backend
@@ -67,28 +68,41 @@ class StateChange:
     reason: str
 
 
-def score_segment(library: TaskLibrary, arm: str, points: np.ndarray, *, first_only: bool
-                  ) -> dict[str, tuple[float, int]]:
+def score_segment(library: TaskLibrary, arm: str, points: np.ndarray, *, first_only: bool,
+                  extras: np.ndarray | None = None) -> dict[str, tuple[float, int]]:
     """Mean log-likelihood per point of one finished movement under each task's primitives.
 
     Returns ``{task: (best score, primitive index)}`` over the task's primitives tied to ``arm``
     (only the first primitive when ``first_only``); tasks without such a primitive are absent.
+    With ``extras`` (the movement's extra signals, one row per point of ``points``, in the
+    order of the tasks' ``features``) tasks trained with features are scored on position and
+    features (:attr:`PrimitiveModel.observation_chmm`); without, on the position marginal.
     """
     out: dict[str, tuple[float, int]] = {}
-    cache: dict[tuple[int, str], np.ndarray] = {}
+    cache: dict[tuple, np.ndarray] = {}
     for task in library:
         cand = [0] if first_only else range(len(task.primitives))
+        use_ext = extras is not None and bool(task.features)
         best = (-math.inf, -1)
         for i in cand:
             p = task.primitives[i]
             if p.arm != arm:
                 continue
-            key = (task.n_points, task.frame)
+            key = (task.n_points, task.frame, task.features if use_ext else ())
             if key not in cache:
-                q = resample_to_count(points, task.n_points)
-                cache[key] = q - q[0] if task.frame == "relative" else q
+                if use_ext:
+                    q, e = resample_with_features(points, extras, task.n_points)
+                else:
+                    q, e = resample_to_count(points, task.n_points), None
+                if task.frame == "relative":
+                    q = q - q[0]
+                cache[key] = q if e is None else np.column_stack([q, e])
             q = cache[key]
-            s = p.position_chmm.loglik(q) / len(q)
+            model = p.observation_chmm if use_ext else p.position_chmm
+            if model.n_dims != q.shape[1]:
+                raise InvalidInputError(f"extras: task {task.name!r} has features {list(task.features)} "
+                                        f"({model.n_dims - 3} values per point), got {q.shape[1] - 3}")
+            s = model.loglik(q) / len(q)
             if not first_only:
                 s += math.log(max(p.weight, 1e-12))
             if s > best[0]:
@@ -182,6 +196,12 @@ class TaskRecognizer:
         self._past_mean = frames == {"past_mean"}
         # The arm's position minus its partner's at the same tick (every tick needs both).
         self._inter = frames == {"inter"}
+        feats = {t.features for t in library}
+        if len(feats) > 1:
+            raise InvalidInputError(f"library: tasks mix observation features {sorted(feats)}; use one set")
+        #: Extra observations of the library's CHMMs (``gripper``, ``axis``); empty: position only.
+        self.features: tuple[str, ...] = next(iter(feats))
+        self._n_ext = n_extra(self.features)
         self.radius_m = min(radii)
         self._setpoint_sets: dict[tuple[str, int], object] = {}
         self._held: dict[tuple[str, int, str], int | None] = {}
@@ -215,6 +235,12 @@ class TaskRecognizer:
         self._partner: dict[str, str] = {}  # inter frame
         self._laws: dict[str, object] = {}  # one stateful law per arm (copies of ``guidance``)
         self._law_set: dict[str, object] = {}
+        # Libraries with features, fed extras: per arm, the movement's samples (frame
+        # positions, extras) for its evidence, and the last tick's extras.
+        self._xbuf: dict[str, list[np.ndarray]] = {}
+        self._ebuf: dict[str, list[np.ndarray]] = {}
+        self._e_now: dict[str, np.ndarray] = {}
+        self._e_prev: dict[str, np.ndarray] = {}
 
     def _arm(self, arm: str) -> None:
         if arm not in self._seg:
@@ -244,9 +270,23 @@ class TaskRecognizer:
         return self._setpoint_sets[key]
 
     # -- per tick ----------------------------------------------------------------------------
-    def step(self, t_s: float, positions: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
-        """One tick: new samples of every arm -> state update -> guidance force per arm [N]."""
+    def step(self, t_s: float, positions: Mapping[str, np.ndarray],
+             extras: Mapping[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+        """One tick: new samples of every arm -> state update -> guidance force per arm [N].
+
+        ``extras`` (optional, per arm): this tick's values of the library's ``features`` (e.g.
+        the gripper angle), in their order; with them, finished movements are scored on
+        position and features as offline, without them on the position marginal. Guidance and
+        the windowed evaluation use positions only.
+        """
         self._t = float(t_s)
+        if extras is not None and self._n_ext:
+            for arm in positions:
+                e = np.asarray(extras[arm] if arm in extras else (), dtype=float).reshape(-1)
+                if e.shape != (self._n_ext,):
+                    raise InvalidInputError(f"extras[{arm!r}]: expected {self._n_ext} values for features "
+                                            f"{list(self.features)}, got {e.size}")
+                self._e_now[arm] = e
         forces: dict[str, np.ndarray] = {}
         pm = self._past_mean
         if self._inter:
@@ -277,8 +317,13 @@ class TaskRecognizer:
                 x = x - raw[other]
             if self._seg[arm].moving:
                 self._on_moving(arm, x)
+                if arm in self._xbuf:
+                    self._xbuf[arm].append(x)
+                    self._ebuf[arm].append(self._e_now[arm])
             forces[arm] = self._force(arm, t_s, x)
             self._prev[arm] = (t_s, x)
+            if arm in self._e_now:
+                self._e_prev[arm] = self._e_now[arm]
         return forces
 
     def _reference(self, arm: str, t_start: float) -> np.ndarray:
@@ -390,6 +435,10 @@ class TaskRecognizer:
                 if start is not None:  # velocities under guidance stay within one frame
                     self._prev[arm] = (self._prev[arm][0], start)
             self._start_pt[arm] = start
+            self._xbuf.pop(arm, None)
+            self._ebuf.pop(arm, None)
+            if self._n_ext and start is not None and arm in self._e_prev and arm in self._e_now:
+                self._xbuf[arm], self._ebuf[arm] = [start], [self._e_prev[arm]]
             if start is not None:
                 self._buf[arm].extend(self._res[arm].push(start))
             return
@@ -414,7 +463,14 @@ class TaskRecognizer:
             return
         clustered = [t for t in self.library if t.structure == "clustered"]
         if clustered:
-            self._accumulate(arm, pts)
+            # The run's samples [start, stop) (the buffer starts at sample ``start``; the
+            # segmenter reports the end a sample or more later).
+            n = ev.stop - ev.start
+            xb = self._xbuf.get(arm)
+            if xb is not None and len(xb) >= n >= 2 and np.ptp(np.asarray(xb[:n]), axis=0).max() > 0:
+                self._accumulate(arm, np.asarray(xb[:n]), np.asarray(self._ebuf[arm][:n]))
+            else:
+                self._accumulate(arm, pts)
             return
         if self.state is RecognitionState.IDENTIFY:
             nxt = self.library[self.task].primitives[self.primitive]
@@ -448,8 +504,8 @@ class TaskRecognizer:
                          f"movement matches primitive 0 of {best!r} (log-lik/point {s:.2f} > "
                          f"{first.full_threshold:.2f})", best, 1)
 
-    def _accumulate(self, arm: str, pts: np.ndarray) -> None:
-        raw = score_segment(self.library, arm, pts, first_only=False)
+    def _accumulate(self, arm: str, pts: np.ndarray, ext: np.ndarray | None = None) -> None:
+        raw = score_segment(self.library, arm, pts, first_only=False, extras=ext)
         if self.evidence_clip is None:
             scores = {k: s for k, (s, _) in raw.items()}
         else:

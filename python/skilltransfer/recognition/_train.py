@@ -29,6 +29,7 @@ import numpy as np
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 from ._chmm import GaussianCHMM, fit_chmm, with_pseudo_time
+from ._features import arm_features, check_features, resample_with_features
 from ._gmr import gmr
 from ._library import PrimitiveModel, TaskModel
 from ._resample import resample_to_count
@@ -49,6 +50,7 @@ class MovementSegment:
     t_start: float
     t_end: float
     points: np.ndarray  # (n, 3) raw positions [m]
+    extras: np.ndarray | None = None  # (n, k) extra observations (``features``), or None
 
     @property
     def length_m(self) -> float:
@@ -66,19 +68,21 @@ def default_segmenter(min_speed_m_s: float = 0.01, min_path_length_m: float = 0.
 
 
 def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] | None = None,
-                      *, frame: str = "absolute") -> list[MovementSegment]:
+                      *, frame: str = "absolute", features: Sequence[str] = ()) -> list[MovementSegment]:
     """Velocity segments of every arm of ``demo``, sorted by start time.
 
     With ``frame="trial"`` the points are relative to the arm's first recorded position; with
     ``frame="past_mean"`` relative to :func:`past_mean_reference` at the movement's first sample
     (the mean of the arm's samples up to then: only the past, as online); with ``frame="inter"``
-    the arm's position minus its partner's at the same samples (:func:`partner_arm`).
+    the arm's position minus its partner's at the same samples (:func:`partner_arm`). With
+    ``features`` each segment also carries those extra signals (:func:`arm_features`).
     """
     seg = segmenter if segmenter is not None else default_segmenter()
     names = list(arms) if arms is not None else demo.arm_names
     out: list[MovementSegment] = []
     for arm in names:
         rec: ArmRecording = demo[arm]
+        ext = arm_features(rec, features) if features else None
         for s in seg.segment(rec):
             pts = np.asarray(rec.position[s.start:s.stop], float)
             if frame == "trial":
@@ -91,7 +95,8 @@ def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] |
                     raise InvalidInputError(f"inter frame: arms {arm!r} and {partner_arm(arm, names)!r} "
                                             "are not sampled at the same times")
                 pts = pts - np.asarray(other.position[s.start:s.stop], float)
-            out.append(MovementSegment(arm, s.start, s.stop, s.t_start, s.t_end, pts))
+            out.append(MovementSegment(arm, s.start, s.stop, s.t_start, s.t_end, pts,
+                                       None if ext is None else ext[s.start:s.stop]))
     out.sort(key=lambda m: (m.t_start, m.arm))
     return out
 
@@ -130,12 +135,17 @@ def past_mean_reference(rec: ArmRecording, t_s: float) -> np.ndarray:
     return np.asarray(rec.position[:k], float).mean(axis=0)
 
 
-def segment_features(points: np.ndarray, n_points: int, frame: str = "absolute") -> np.ndarray:
-    """Resampled observation (n_points, 4) of one movement: position (in ``frame``) + pseudo-time."""
-    q = resample_to_count(points, n_points)
+def segment_features(points: np.ndarray, n_points: int, frame: str = "absolute",
+                     extras: np.ndarray | None = None) -> np.ndarray:
+    """Resampled observation of one movement: position (in ``frame``), the ``extras`` taken at
+    the same points (:func:`resample_with_features`), pseudo-time; shape (n_points, 4 + k)."""
+    if extras is not None and extras.shape[1] > 0:
+        q, e = resample_with_features(points, extras, n_points)
+    else:
+        q, e = resample_to_count(points, n_points), None
     if frame == "relative":
         q = q - q[0]
-    return with_pseudo_time(q)
+    return with_pseudo_time(q if e is None else np.column_stack([q, e]))
 
 
 def window_scores(model: GaussianCHMM, points: np.ndarray, window: int) -> float:
@@ -171,7 +181,8 @@ def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n
     # A window has `window` points: the per-point margin for each, plus the spread.
     win_margin = window * threshold_margin + 3.0 * float(np.std(win))
     t = np.linspace(0.0, 1.0, n_setpoints)
-    sp, spc = gmr(model, t)
+    d = model.n_dims
+    sp, spc = gmr(model if d == 4 else model.marginal((0, 1, 2, d - 1)), t)
     lengths = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in raw_points]
     return PrimitiveModel(arm, model, sp, spc,
                           full_threshold=float(min(per_point) - threshold_margin),
@@ -183,7 +194,7 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
                segmenter=None, arms: Sequence[str] | None = None, n_states: int = 3,
                n_points: int = 20, n_setpoints: int = 50, radius_m: float = 0.002,
                window: int = 2, frame: str = "absolute", n_clusters: int = 6,
-               threshold_margin: float = 1.0, seed: int = 0) -> TaskModel:
+               threshold_margin: float = 1.0, seed: int = 0, features: Sequence[str] = ()) -> TaskModel:
     """Encode a task from demonstrations (see the module docstring).
 
     Parameters
@@ -213,6 +224,11 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
         Subtracted from the lowest training log-likelihood (per point) to set eqs. (9), (11).
     seed : int
         k-means seed (``clustered``).
+    features : sequence of str
+        Extra observation dimensions of the CHMMs (``"gripper"``, ``"axis"``; see
+        :data:`FEATURES`), between the position and the pseudo-time. They enter the evidence
+        of finished movements (:func:`score_segment` with ``extras``); live guidance and the
+        windowed evaluation use the position marginal as before. Default: position only.
 
     Raises
     ------
@@ -222,7 +238,8 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
     if not demonstrations:
         raise InvalidInputError("demonstrations: need at least one")
     names = list(arms) if arms is not None else list(demonstrations[0].arm_names)
-    segs = [movement_segments(d, segmenter, names, frame=frame) for d in demonstrations]
+    features = check_features(features)
+    segs = [movement_segments(d, segmenter, names, frame=frame, features=features) for d in demonstrations]
     demo_names = [str(d.metadata.get("trial", d.metadata.get("name", f"demo{i}")))
                   for i, d in enumerate(demonstrations)]
     if structure == "ordered":
@@ -239,12 +256,12 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
         prims = []
         for k, arm in enumerate(common):
             raw = [s[k].points for s in used]
-            seqs = [segment_features(p, n_points, frame) for p in raw]
+            seqs = [segment_features(s[k].points, n_points, frame, s[k].extras) for s in used]
             prims.append(_primitive(arm, seqs, raw, n_states, n_setpoints, window, radius_m, frame,
                                     1.0 / len(common), threshold_margin))
         info = {"demonstrations": [n for n, sg in zip(demo_names, sigs) if sg == common],
                 "rejected": rejected, "sequence": list(common)}
-        return TaskModel(name, tuple(prims), n_points, radius_m, frame, "ordered", info)
+        return TaskModel(name, tuple(prims), n_points, radius_m, frame, "ordered", info, features)
     if structure != "clustered":
         raise InvalidInputError(f"structure: expected 'ordered' or 'clustered', got {structure!r}")
     from scipy.cluster.vq import kmeans2
@@ -257,7 +274,7 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
         items = [(m, d.duration) for s, d in zip(segs, demonstrations) for m in s if m.arm == arm]
         if len(items) < n_states * 2:
             continue
-        feats = [segment_features(m.points, n_points, frame) for m, _ in items]
+        feats = [segment_features(m.points, n_points, frame, m.extras) for m, _ in items]
         F = np.array([f[:, :3].ravel() for f in feats])
         k = min(n_clusters, len(items) // 3)
         _, labels = kmeans2(F, k, minit="++", seed=seed)
@@ -274,4 +291,5 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
         raise InvalidInputError("demonstrations: too few movements to form a primitive cluster")
     prims_t.sort(key=lambda x: x[0])
     info = {"demonstrations": demo_names, "rejected": [], "n_movements": total}
-    return TaskModel(name, tuple(p for _, p in prims_t), n_points, radius_m, frame, "clustered", info)
+    return TaskModel(name, tuple(p for _, p in prims_t), n_points, radius_m, frame, "clustered", info,
+                     features)

@@ -18,9 +18,11 @@ from typing import Any
 from skilltransfer.demonstration import Demonstration
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Classification, Recognizer
+from skilltransfer.recognition._features import check_features
 from skilltransfer.recognition import (
     TaskLibrary,
     TaskRecognizer,
+    arm_features,
     clipped_evidence,
     default_segmenter,
     movement_segments,
@@ -65,6 +67,10 @@ class ChmmRecognizer(Recognizer):
         eqs. (9) and (11).
     arms : sequence of str, optional
         Arms to use (default: every arm of the first demonstration).
+    features : sequence of str
+        Extra CHMM observations besides the position (``"gripper"``: gripper angle; ``"axis"``:
+        the tool's z axis), used for the evidence of finished movements; recordings without
+        them are scored on the position marginal (``docs/guidance.md``). Default: none.
     """
 
     name = "chmm"
@@ -74,7 +80,7 @@ class ChmmRecognizer(Recognizer):
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
                  evidence_margin: float = 3.0, evidence_clip: float | None = None,
                  threshold_margin: float = 10.0,
-                 arms: Sequence[str] | None = None,
+                 arms: Sequence[str] | None = None, features: Sequence[str] = (),
                  library: TaskLibrary | None = None) -> None:
         if structure not in ("auto", "ordered", "clustered"):
             raise InvalidInputError(f"structure: expected auto, ordered or clustered, got {structure!r}")
@@ -90,6 +96,7 @@ class ChmmRecognizer(Recognizer):
         self.evidence_clip = None if evidence_clip is None else float(evidence_clip)
         self.threshold_margin = float(threshold_margin)
         self.arms = list(arms) if arms is not None else None
+        self.features = check_features(features)
         self.library_ = library if library is not None else TaskLibrary()
 
     @property
@@ -109,7 +116,8 @@ class ChmmRecognizer(Recognizer):
             structure = "ordered" if len(sigs) == 1 and len(demonstrations) >= 2 else "clustered"
         model = train_task(task, demonstrations, structure=structure, segmenter=seg, arms=self.arms,
                            n_states=self.n_states, n_points=self.n_points, frame=self.frame,
-                           n_clusters=self.n_clusters, threshold_margin=self.threshold_margin)
+                           n_clusters=self.n_clusters, threshold_margin=self.threshold_margin,
+                           features=self.features)
         self.library_ = self.library_.with_task(model)
         return self
 
@@ -123,8 +131,9 @@ class ChmmRecognizer(Recognizer):
         arms = self.arms or [a for a in demonstration.arm_names
                              if any(a in t.arms for t in self.library_)]
         frame = next(iter(self.library_)).frame
-        for m in movement_segments(demonstration, self._segmenter(), arms, frame=frame):
-            scores = score_segment(self.library_, m.arm, m.points, first_only=False)
+        feats = self._features(demonstration, arms)
+        for m in movement_segments(demonstration, self._segmenter(), arms, frame=frame, features=feats):
+            scores = score_segment(self.library_, m.arm, m.points, first_only=False, extras=m.extras)
             # A task with no primitive for this arm cannot explain the movement.
             ev = clipped_evidence({k: scores[k][0] if k in scores else -1e3 for k in total},
                                   self.evidence_clip)
@@ -132,6 +141,16 @@ class ChmmRecognizer(Recognizer):
                 total[name] += ev[name]
         best = max(total, key=total.get)
         return Classification(best, total)
+
+    def _features(self, demonstration: Demonstration, arms: Sequence[str]) -> tuple[str, ...]:
+        """The library's extra observations if ``demonstration`` records them (else position only)."""
+        feats = next(iter(self.library_)).features
+        try:
+            for a in arms:
+                arm_features(demonstration[a], feats)
+        except InvalidInputError:
+            return ()
+        return feats
 
     def classify_online(self, demonstration: Demonstration) -> Classification:
         self._check()
@@ -142,8 +161,14 @@ class ChmmRecognizer(Recognizer):
                              if any(a in t.arms for t in self.library_)]
         t = demonstration[arms[0]].time
         pos = {a: demonstration[a].position for a in arms}
-        for i in range(len(t)):
-            rec.step(float(t[i]), {a: pos[a][i] for a in arms})
+        feats = self._features(demonstration, arms)
+        if feats:
+            ext = {a: arm_features(demonstration[a], feats) for a in arms}
+            for i in range(len(t)):
+                rec.step(float(t[i]), {a: pos[a][i] for a in arms}, {a: ext[a][i] for a in arms})
+        else:
+            for i in range(len(t)):
+                rec.step(float(t[i]), {a: pos[a][i] for a in arms})
         rec.finish()
         events = [{"t_s": e.t_s, "old": e.old.value, "new": e.new.value, "task": e.task,
                    "primitive": e.primitive, "reason": e.reason} for e in rec.events]
