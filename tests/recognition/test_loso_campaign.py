@@ -17,8 +17,10 @@ import pytest
 
 from skilltransfer.experiments import LocalExecutor, read_journal
 from skilltransfer.pipelines.recognition_loso import (
+    _counts,
     decide,
     find_trials,
+    leader_at,
     run_fold,
     run_loso,
     select_decision,
@@ -49,6 +51,24 @@ def test_decide_sums_clipped_evidence_and_identifies_at_the_margin():
     # ... and no lead ever reaches 6.
     assert decide(ev, 5.0, 6.0) == ("a", None, None)
     assert decide(ev[1:], 5.0, 4.0) == ("a", "a", 3.0)  # without the outlier: lead 2 per movement
+
+
+def test_leader_at_is_the_leader_of_the_movements_ended_so_far():
+    ev = [(1.0, {"a": -1.0, "b": -1.5}), (2.0, {"a": -1.0, "b": -4.0}), (3.0, {"a": -9.0, "b": -1.0})]
+    assert leader_at(ev, None, 0.99) is None
+    assert leader_at(ev, None, 2.5) == "a"  # -2 vs -5.5
+    assert leader_at(ev, None, 3.0) == "b"  # -11 vs -6.5: the third movement decides
+    assert leader_at(ev, 2.0, 3.0) == "a"  # clipped: 0+0-2 vs -0.5-2+0
+    # ... and it bounds any rule on the same evidence: decide's identification at a margin
+    # the leader reaches by t is the leader at the time of identification.
+    _, k, t = decide(ev, None, 0.5)
+    assert (k, t) == ("a", 1.0) and leader_at(ev, None, t) == k
+    rows = [{"task": "a", "leader_at_third": "a", "correct": True, "identified_task": "b",
+             "identified_fraction": 0.1},
+            {"task": "b", "leader_at_third": "a", "correct": True, "identified_task": "b",
+             "identified_fraction": 0.2}]
+    c = _counts(rows, True)
+    assert c["ceiling_first_third"] == 1 and c["online_first_third"] == 1
 
 
 def test_select_decision_prefers_the_rule_that_wins_on_the_inner_trials():
@@ -115,6 +135,8 @@ def test_loso_runs_as_a_campaign_and_reruns_skip(subset, tmp_path, capsys):
     # The pooled figures are the counts of the per-trial rows.
     assert rep["full_correct"] == sum(r["correct"] for r in rep["trials"])
     assert rep["online_correct"] == sum(r["identified_task"] == r["task"] for r in rep["trials"])
+    assert rep["ceiling_first_third"] == sum(r["leader_at_third"] == r["task"] for r in rep["trials"])
+    assert all(r["leader_at_third"] in TASKS for r in rep["trials"])
     fold = rep["folds"][0]
     assert fold["selected_inner_trials"] == 8  # the inner folds saw only B and C
     assert math.isfinite(fold["evidence_margin"])

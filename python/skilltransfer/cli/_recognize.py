@@ -27,6 +27,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--frame", default="past_mean", choices=("absolute", "relative", "trial", "past_mean", "inter"),
                    help="segment positions: as recorded, relative to the segment start, relative to the arm's first position, to the mean of the arm's past samples (default), or minus the other instrument")
     t.add_argument("--arms", nargs="+", default=None, help="arms to encode (default: all)")
+    t.add_argument("--features", nargs="+", default=[], choices=("gripper", "axis"),
+                   help="extra CHMM observations besides the position (gripper angle, tool axis)")
     t.set_defaults(func=train)
     c = sp.add_parser("classify", help="classify a recording against a task library")
     c.add_argument("library", type=pathlib.Path)
@@ -44,6 +46,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="use the recognizer's decision parameters as given (no inner selection)")
     lo.add_argument("--frame", default=None, choices=("absolute", "relative", "trial", "past_mean", "inter"),
                     help="chmm position frame (default: the recognizer's, past_mean)")
+    lo.add_argument("--features", nargs="+", default=None, choices=("gripper", "axis"),
+                    help="extra chmm observations (default: the recognizer's, none)")
     lo.add_argument("--executor", choices=("local", "ray"), default="local")
     lo.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     lo.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs (default: all cores)")
@@ -63,6 +67,8 @@ def train(args: argparse.Namespace) -> int:
     cls = _recognizer_cls(args.recognizer)
     demos = [load_demonstration(p) for p in args.demos]
     params = {"structure": args.structure, "frame": args.frame, "arms": args.arms}
+    if args.features:
+        params["features"] = list(args.features)
     if model_paths(args.out)[0].exists():
         rec = cls.load(args.out, **params)
     else:
@@ -94,8 +100,10 @@ def loso(args: argparse.Namespace) -> int:
     from ..pipelines.recognition_loso import run_loso
 
     ex = make_executor(args.executor, workers=args.workers, address=args.address)
-    params = {"frame": args.frame} if args.frame else None
-    rep = run_loso(args.data, args.out, params=params, surgeons=args.surgeons, online=not args.offline,
+    params = {"frame": args.frame} if args.frame else {}
+    if args.features:
+        params["features"] = list(args.features)
+    rep = run_loso(args.data, args.out, params=params or None, surgeons=args.surgeons, online=not args.offline,
                    nested=not args.no_nested, executor=ex)
     keys = ("n_trials", "full_correct", "full_accuracy", "online_correct", "online_first_third",
             "online_first_third_share", "online_fraction_median")

@@ -34,7 +34,7 @@ from .._atomic import atomic_open, atomic_write_text
 from ..errors import InvalidInputError
 
 __all__ = ["JIGSAWS_TASKS", "CLIP_GRID", "MARGIN_GRID", "find_trials", "loso_campaign", "run_fold",
-           "run_loso", "select_decision", "segment_evidence", "decide"]
+           "run_loso", "select_decision", "segment_evidence", "decide", "leader_at"]
 
 JIGSAWS_TASKS = ("Knot_Tying", "Needle_Passing", "Suturing")
 _TRIAL = re.compile(r"^(Knot_Tying|Needle_Passing|Suturing)_([A-Z])(\d{3})$")
@@ -130,6 +130,31 @@ def decide(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | 
     return max(total, key=total.get), ident[0], ident[1]
 
 
+def leader_at(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | None,
+              t_s: float) -> str | None:
+    """The task leading the evidence of the movements that ended by ``t_s`` (``None``: none had).
+
+    What a perfectly timed online rule could say at ``t_s``: the share of trials whose leader at
+    a third of the trial is right bounds any margin, posterior or persistence rule applied to
+    the same evidence (the "ceiling" of the report).
+
+    Examples
+    --------
+    >>> ev = [(1.0, {"a": -1.0, "b": -1.5}), (2.0, {"a": -1.0, "b": -4.0}), (3.0, {"a": -9.0, "b": -1.0})]
+    >>> leader_at(ev, None, 2.5), leader_at(ev, None, 3.0), leader_at(ev, 2.0, 3.0), leader_at(ev, None, 0.5)
+    ('a', 'b', 'a', None)
+    """
+    from ..recognition import clipped_evidence
+
+    total: dict[str, float] | None = None
+    for t, sc in evidence:
+        if t > t_s:
+            break
+        e = clipped_evidence(sc, clip)
+        total = dict(e) if total is None else {k: total[k] + e[k] for k in total}
+    return None if total is None else max(total, key=total.get)
+
+
 def select_decision(inner: Sequence[tuple[str, float, list]], *, clips: Sequence[float | None] = CLIP_GRID,
                     margins: Sequence[float] = MARGIN_GRID) -> dict[str, Any]:
     """Choose the clip (full-trial accuracy) and then the online margin (correct within the first
@@ -204,6 +229,9 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
         res = rec.classify_online(d) if online else rec.classify(d)
         row = {"trial": name, "surgeon": s, "task": task, "predicted": res.task,
                "correct": res.task == task, "duration_s": float(d.duration)}
+        if online:  # the ceiling of any decision rule on this evidence (see leader_at)
+            row["leader_at_third"] = leader_at(segment_evidence(rec, d), rec.evidence_clip,
+                                               float(d.duration) / 3)
         if online:
             row.update(identified_task=res.identified_task, identified_at_s=res.identified_at_s,
                        identified_fraction=(None if res.identified_at_s is None
@@ -223,6 +251,8 @@ def _counts(rows: Sequence[Mapping[str, Any]], online: bool) -> dict[str, Any]:
     if online:
         right = [r for r in rows if r["identified_task"] == r["task"]]
         early = [r for r in right if r["identified_fraction"] is not None and r["identified_fraction"] <= 1 / 3]
+        if all("leader_at_third" in r for r in rows):
+            out["ceiling_first_third"] = sum(r["leader_at_third"] == r["task"] for r in rows)
         out.update(online_correct=len(right), online_first_third=len(early),
                    online_first_third_share=len(early) / n if n else None,
                    online_fraction_median=(float(np.median([r["identified_fraction"] for r in right]))
@@ -311,7 +341,7 @@ def aggregate(records: Sequence[Mapping[str, Any]], *, params: Mapping[str, Any]
     ok = [r for r in records if r.get("status") == "ok"]
     rows = [row for r in ok for row in json.loads(r["trials"])]
     keys = ("held_out", "n_trials", "full_correct", "online_correct", "online_first_third",
-            "online_fraction_median", "evidence_clip", "evidence_margin", "selected_inner_trials",
+            "online_fraction_median", "ceiling_first_third", "evidence_clip", "evidence_margin", "selected_inner_trials",
             "selected_inner_full_correct", "selected_inner_online_first_third")
     folds = [{k: r.get(k) for k in keys if k in r} for r in ok]
     report: dict[str, Any] = {"job": "recognition_loso", "params": dict(params or {}),
