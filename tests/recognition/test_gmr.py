@@ -28,3 +28,45 @@ def test_separated_states_give_their_means_at_their_times():
     mean, cov = gmr(m, mu[:, 3])
     np.testing.assert_allclose(mean, mu[:, :3], atol=1e-9)
     assert np.all(np.linalg.eigvalsh(cov) > 0)
+
+
+def test_anchor_endpoints_hits_both_ends_and_keeps_the_shape():
+    from skilltransfer.recognition import anchor_endpoints
+
+    t = np.linspace(0.0, 1.0, 41)
+    arc = np.c_[np.cos(np.pi * t), np.sin(np.pi * t), t ** 2]
+    a, b = np.array([0.9, 0.1, 0.05]), np.array([-1.1, -0.05, 0.93])
+    out = anchor_endpoints(arc, t, a, b)
+    np.testing.assert_allclose(out[0], a, atol=1e-15)
+    np.testing.assert_allclose(out[-1], b, atol=1e-15)
+    # Only a straight line is added: the second differences (the curve's shape) are unchanged.
+    np.testing.assert_allclose(np.diff(out, 2, axis=0), np.diff(arc, 2, axis=0), atol=1e-12)
+    # Already anchored: nothing changes.
+    np.testing.assert_allclose(anchor_endpoints(arc, t, arc[0], arc[-1]), arc, atol=1e-15)
+    with pytest.raises(Exception, match="t must increase"):
+        anchor_endpoints(arc, t[::-1], a, b)
+
+
+def test_study_setpoints_start_and_end_where_the_demonstrations_do():
+    # The GMR of a 3-state CHMM whose states overlap in pseudo-time ends 1.5-3.6 mm inside the
+    # demonstrated movements (peg transfer, before the anchoring); the setpoints must start and
+    # end on the demonstrations' mean first and last segment points.
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS, demonstrate
+    from skilltransfer.pipelines.guidance_study import SEGMENTATION
+    from skilltransfer.recognition import default_segmenter, train_task
+    from skilltransfer.recognition._train import movement_segments
+
+    rng = np.random.default_rng(3)
+    seg = default_segmenter(**SEGMENTATION)
+    demos = [demonstrate(STUDY_TASKS["peg_transfer"], rng=rng) for _ in range(6)]
+    task = train_task("peg_transfer", demos, segmenter=seg, n_points=20)
+    segs = [movement_segments(d, seg) for d in demos]
+    assert [m.arm for m in segs[0]] == [p.arm for p in task.primitives]
+    for k, prim in enumerate(task.primitives):
+        start = np.mean([s[k].points[0] for s in segs], axis=0)
+        end = np.mean([s[k].points[-1] for s in segs], axis=0)
+        assert np.linalg.norm(prim.setpoints[0] - start) < 1e-4
+        assert np.linalg.norm(prim.setpoints[-1] - end) < 1e-4
+        # ... and the rest of the trajectory is still the regression: within a few mm of it.
+        mean, _ = gmr(prim.chmm, np.linspace(0.0, 1.0, len(prim.setpoints)))
+        assert np.max(np.linalg.norm(prim.setpoints - mean, axis=1)) < 6e-3

@@ -12,7 +12,7 @@ twins through :func:`make_resampler`, :func:`make_windowed_forward`, :func:`clos
 
 from ._chmm import FitInfo, GaussianCHMM, fit_chmm, left_right_init, with_pseudo_time
 from ._forward import ModelBank, WindowedForward
-from ._gmr import gmr
+from ._gmr import anchor_endpoints, gmr
 from ._library import FRAMES, PrimitiveModel, TaskLibrary, TaskLibraryError, TaskModel
 from ._online import RecognitionState, StateChange, TaskRecognizer, clipped_evidence, score_segment
 from ._resample import OnlineResampler, resample_equidistant, resample_to_count
@@ -41,6 +41,7 @@ __all__ = [
     "closest_setpoint",
     "default_segmenter",
     "fit_chmm",
+    "anchor_endpoints",
     "gmr",
     "left_right_init",
     "make_resampler",

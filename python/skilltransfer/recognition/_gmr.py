@@ -9,6 +9,14 @@ their mean occupancy); conditioning each on the pseudo-time ``t`` gives
     S(t)   = sum_i h_i(t) (S_xx,i - S_xt,i s_tt,i^-1 S_tx,i + m_i m_i^T) - x x^T
 
 (the law of total covariance over components), where ``m_i`` is component i's conditional mean.
+
+:func:`anchor_endpoints` makes a regressed trajectory start and end where the demonstrations
+do. Baum-Welch states of a short primitive overlap in pseudo-time (their pseudo-time standard
+deviations are 0.1-0.3 for means 0.15-0.85), so at ``t = 0`` and ``t = 1`` the responsibilities
+``h_i`` still weight the middle state and the regression is pulled 1-4 mm inside the movement.
+A setpoint trajectory that stops short of where every demonstration stopped (the hole, the peg)
+makes guidance pull the arm away from the goal at the end of each primitive, and pull the idle
+instrument (held on its last primitive) off the point where it rests.
 """
 
 from __future__ import annotations
@@ -18,7 +26,7 @@ import numpy as np
 from ..errors import InvalidInputError
 from ._chmm import GaussianCHMM
 
-__all__ = ["gmr"]
+__all__ = ["anchor_endpoints", "gmr"]
 
 
 def gmr(model: GaussianCHMM, t: np.ndarray, *, time_dim: int = -1) -> tuple[np.ndarray, np.ndarray]:
@@ -64,3 +72,37 @@ def gmr(model: GaussianCHMM, t: np.ndarray, *, time_dim: int = -1) -> tuple[np.n
     cov = second - np.einsum("mp,mq->mpq", mean, mean)
     cov = 0.5 * (cov + np.swapaxes(cov, 1, 2))
     return mean, cov
+
+
+def anchor_endpoints(mean: np.ndarray, t: np.ndarray, start: np.ndarray, end: np.ndarray) -> np.ndarray:
+    """Shift a regressed trajectory so that it passes through ``start`` at ``t = 0`` and ``end``
+    at ``t = 1``: the offsets at the two ends are blended linearly in pseudo-time,
+
+        x'(t) = x(t) + (1 - t) (start - x(0)) + t (end - x(1)),
+
+    where ``x(0)`` and ``x(1)`` are the regression at the end pseudo-times (computed from
+    ``mean`` by linear interpolation over ``t``). The shape between the ends is the GMR's; only a
+    straight-line correction (the smallest one that is zero in its second differences) is added.
+
+    Parameters
+    ----------
+    mean : ndarray, shape (m, P)
+        GMR means at pseudo-times ``t``.
+    t : ndarray, shape (m,)
+        Increasing pseudo-times covering [0, 1] (``t[0] == 0``, ``t[-1] == 1``).
+    start, end : ndarray, shape (P,)
+        Where the demonstrations start and end (their mean first and last points).
+
+    Returns
+    -------
+    ndarray, shape (m, P)
+    """
+    mean = np.asarray(mean, dtype=float)
+    t = np.asarray(t, dtype=float)
+    if mean.ndim != 2 or t.shape != (len(mean),):
+        raise InvalidInputError(f"anchor_endpoints: mean {mean.shape} and t {t.shape} do not match")
+    if len(t) < 2 or t[0] != 0.0 or t[-1] != 1.0 or np.any(np.diff(t) <= 0):
+        raise InvalidInputError("anchor_endpoints: t must increase from 0 to 1")
+    start = np.asarray(start, dtype=float).reshape(mean.shape[1])
+    end = np.asarray(end, dtype=float).reshape(mean.shape[1])
+    return mean + np.outer(1.0 - t, start - mean[0]) + np.outer(t, end - mean[-1])

@@ -29,7 +29,7 @@ import numpy as np
 from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 from ._chmm import GaussianCHMM, fit_chmm, with_pseudo_time
-from ._gmr import gmr
+from ._gmr import anchor_endpoints, gmr
 from ._library import PrimitiveModel, TaskModel
 from ._resample import resample_to_count
 
@@ -172,6 +172,13 @@ def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n
     win_margin = window * threshold_margin + 3.0 * float(np.std(win))
     t = np.linspace(0.0, 1.0, n_setpoints)
     sp, spc = gmr(model, t)
+    # The setpoints start and end where the demonstrated movements did (see anchor_endpoints):
+    # the mean first and last points of the training segments, in the encoding frame. (Not the
+    # resampled ones: resample_to_count stops up to one spacing R short of the segment's end.)
+    ends = np.array([[p[0], p[-1]] for p in raw_points], dtype=float)
+    if frame == "relative":
+        ends = ends - ends[:, :1]
+    sp = anchor_endpoints(sp, t, ends[:, 0].mean(axis=0), ends[:, 1].mean(axis=0))
     lengths = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in raw_points]
     return PrimitiveModel(arm, model, sp, spc,
                           full_threshold=float(min(per_point) - threshold_margin),
