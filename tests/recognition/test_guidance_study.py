@@ -91,3 +91,43 @@ def test_operator_probes_away_the_unseen_depth_error():
     extra = runs[0.006]["t_end"] - runs[0.0]["t_end"]
     expect = len(task.primitives) * _PROBE_S * (math.log2(1 + 6.0) - 0.0)
     assert abs(extra - expect) < 0.05 * len(task.primitives) + 0.02 * expect
+
+
+def test_guidance_holds_the_last_placement_until_the_operator_moves_on():
+    # Section II-F: guidance stays on "for the remainder of the task" and is disengaged "upon
+    # completion of the task". The end of the last movement is not the end of the task: the
+    # operator still places the triangle on the peg with slow corrections below the
+    # segmentation threshold. Before the fix, guidance was released as the last run ended, so
+    # those corrections were unguided and the arms jumped when the holding forces vanished.
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS
+    from skilltransfer.pipelines._operators import make_operators, perform
+    from skilltransfer.pipelines.guidance_study import DEFAULT_LAW_PARAMS, SEGMENTATION, build_library
+    from skilltransfer.plugins import get_registry
+    from skilltransfer.recognition import RecognitionState, TaskRecognizer
+
+    lib = build_library(tasks=("peg_transfer",))
+    law = get_registry().create("guidance", "proportional", **DEFAULT_LAW_PARAMS["proportional"])
+    run = perform(STUDY_TASKS["peg_transfer"], make_operators(8, 7)[0], TaskRecognizer(lib, law, **SEGMENTATION))
+    released = [e for e in run["events"] if "released" in e.reason]
+    assert len(released) == 1 and released[0].t_s > run["t_end"]
+    t = run["time"]
+    final = (t > run["t_end"] - 0.5) & (t <= run["t_end"])  # the last placement corrections
+    assert np.all(np.linalg.norm(run["forces"]["right"][final], axis=1) > 0.0)
+    # Replaying the same positions gives the same machine; a next movement of the left arm
+    # (3 cm at 5 cm/s) releases guidance once it has travelled the minimum path length.
+    rec = TaskRecognizer(lib, get_registry().create("guidance", "proportional",
+                                                    **DEFAULT_LAW_PARAMS["proportional"]), **SEGMENTATION)
+    for k, tk in enumerate(t):
+        rec.step(float(tk), {a: P[k] for a, P in run["positions"].items()})
+    assert rec.state is RecognitionState.GUIDANCE and rec.task_done
+    x = {a: P[-1].copy() for a, P in run["positions"].items()}
+    dt = t[1] - t[0]
+    t0 = float(t[-1])
+    for k in range(1, 121):
+        x["left"] = x["left"] + np.array([0.05 * dt, 0.0, 0.0])
+        rec.step(t0 + k * dt, x)
+        if rec.state is RecognitionState.SEARCH:
+            break
+    assert rec.state is RecognitionState.SEARCH and "next movement of the left arm" in rec.events[-1].reason
+    travelled = 0.05 * (rec.events[-1].t_s - t0)
+    assert SEGMENTATION["min_path_length_m"] <= travelled < SEGMENTATION["min_path_length_m"] + 0.006

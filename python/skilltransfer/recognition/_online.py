@@ -205,6 +205,9 @@ class TaskRecognizer:
         self._prev: dict[str, tuple[float, np.ndarray]] = {}
         self._n: dict[str, int] = {}
         self._progress = 0.0
+        #: The task's last primitive has ended; guidance still holds the arms until the next
+        #: movement starts or the stream ends (see :meth:`_guided_end`).
+        self.task_done = False
         self._t = 0.0
         self._origin: dict[str, np.ndarray] = {}
         self._psum: dict[str, np.ndarray] = {}  # past_mean frame: per arm, sum and count of
@@ -303,6 +306,12 @@ class TaskRecognizer:
         for arm, seg in self._seg.items():
             for ev in seg.finish():
                 self._on_segment(arm, ev)
+        if self.state is RecognitionState.GUIDANCE and self.task_done:
+            self._release("end of the stream")
+
+    def _release(self, why: str) -> None:
+        self._change(RecognitionState.SEARCH, f"task {self.task!r} completed: guidance released ({why})")
+        self.task_done = False
 
     def _force(self, arm: str, t_s: float, x: np.ndarray) -> np.ndarray:
         if self.state is not RecognitionState.GUIDANCE or self.guidance is None:
@@ -345,6 +354,11 @@ class TaskRecognizer:
         if len(new) == 0:
             return
         self._buf[arm].extend(new)
+        if self.task_done and self.state is RecognitionState.GUIDANCE and \
+                self.radius_m * (len(self._buf[arm]) - 1) >= self._seg_args[1]:
+            # A new movement (above both thresholds of Section II-A, not a tremor twitch) is
+            # under way: the task is over.
+            self._release(f"next movement of the {arm} arm")
         # Windowed evaluation (eq. 10) of the moving arm against every primitive of every task.
         wf = self._wf[arm]
         rel = self._relative
@@ -427,14 +441,26 @@ class TaskRecognizer:
         """A run of ``arm`` ended under guidance: advance past a finished primitive."""
         task = self.library[self.task]
         p = task.primitives[self.primitive]
-        if p.arm != arm or self._progress < self.end_progress:
+        if self.task_done or p.arm != arm or self._progress < self.end_progress:
             return
         if self.primitive + 1 < len(task.primitives):
             self._change(RecognitionState.GUIDANCE, f"primitive {self.primitive} done",
                          task.name, self.primitive + 1)
             self._progress = 0.0
         else:
-            self._change(RecognitionState.SEARCH, f"task {task.name!r} completed: guidance released")
+            # "Engaged midway through this PM and for the remainder of the task. Upon completion
+            # of the task, haptic guidance is disengaged" (Section II-F). The end of the last
+            # movement is not the end of the task: the operator still places the instrument
+            # (the triangle onto the peg) with small, slow corrections below the segmentation
+            # threshold -- the very placement that guidance is there to help. Releasing at the
+            # end of the run left those corrections unguided (after an intermediate primitive the
+            # arm stays held on its setpoints, after the last it did not), and the step of the
+            # arms when the holding forces vanished fell inside the task. The task is over when
+            # the operator moves on: guidance holds until a next movement has travelled the
+            # segmentation's minimum path length (or the stream ends).
+            self.task_done = True
+            _log.info("t=%.3f s: last primitive of %r done; guidance holds until the next movement",
+                      self._t, task.name)
 
     def _search(self, arm: str, pts: np.ndarray) -> None:
         scores = score_segment(self.library, arm, pts, first_only=True)
