@@ -131,3 +131,19 @@ def test_guidance_holds_the_last_placement_until_the_operator_moves_on():
     assert rec.state is RecognitionState.SEARCH and "next movement of the left arm" in rec.events[-1].reason
     travelled = 0.05 * (rec.events[-1].t_s - t0)
     assert SEGMENTATION["min_path_length_m"] <= travelled < SEGMENTATION["min_path_length_m"] + 0.006
+
+
+def test_study_cli_passes_the_operator_seed(tmp_path, monkeypatch):
+    import skilltransfer.pipelines.guidance_study as gs
+
+    seen = {}
+
+    def fake(out, **kw):
+        seen.update(kw)
+        return {"tasks": {}}
+
+    monkeypatch.setattr(gs, "run_guidance_study", fake)
+    assert main(["guidance", "study", "--out", str(tmp_path), "--operator-seed", "11", "--workers", "1"]) == 0
+    assert seen["seed"] == 11
+    assert main(["guidance", "study", "--out", str(tmp_path), "--workers", "1"]) == 0
+    assert seen["seed"] == 7  # the documented study's operators

@@ -81,8 +81,9 @@ def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
 
     The paper evaluates "resampled, equidistant trajectories with a set number of datapoints"
     so that a fixed likelihood threshold applies to every segment. The chord spacing that gives
-    exactly ``n_points`` is found by bisection on ``R`` (the count is monotone in ``R``); the
-    path's end is appended if the last sphere stops short of it.
+    exactly ``n_points`` is found by bisection on ``R`` (the count is monotone in ``R``). The
+    path's end is not appended: the last point lies up to one spacing ``R`` before it (close to
+    ``R`` for the guidance study's segments).
 
     Raises
     ------
