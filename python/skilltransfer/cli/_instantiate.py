@@ -76,12 +76,12 @@ def run(args: argparse.Namespace) -> int:
     kb = KnowledgeBase.load(args.kb)
     planner = None
     if args.plan:
-        from ..pipelines.knot import _planner_from_sim, sim_tools
+        from ..pipelines.knot import planner_from_sim, sim_tools
 
         _, plan, note = sim_tools()
         if plan is None:
             raise InvalidInputError(f"--plan: {note}")
-        planner = _planner_from_sim(plan, "four_arm", rate_hz=args.rate)
+        planner = planner_from_sim(plan, "four_arm", rate_hz=args.rate)
     inst = instantiate_task(kb, frames, rate_hz=args.rate, planner=planner,
                             allow_unplanned=args.allow_unplanned)
     out = pathlib.Path(args.out)

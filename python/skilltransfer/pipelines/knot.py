@@ -25,7 +25,7 @@ from ..scaffolding import parse_template
 from ..scaffolding._instantiate import Planner
 from ._report import collision_summary, jsonable
 
-__all__ = ["DEFAULT_SHIFT_M", "KNOT_TEMPLATE", "path_deviation", "run_knot_job", "sim_tools", "template_text"]
+__all__ = ["DEFAULT_SHIFT_M", "KNOT_TEMPLATE", "path_deviation", "planner_from_sim", "run_knot_job", "sim_tools", "template_text"]
 
 #: The shipped template: package data, identical to examples/templates/ (a test checks).
 KNOT_TEMPLATE = "three_instrument_knot.toml"
@@ -74,7 +74,7 @@ def sim_tools() -> tuple[Callable | None, Callable | None, str]:
     return execute_trajectory, plan_transition, "skilltransfer.sim"
 
 
-def _planner_from_sim(plan_transition: Callable, scene: str, organ_position: Sequence[float] | None = None,
+def planner_from_sim(plan_transition: Callable, scene: str, organ_position: Sequence[float] | None = None,
                       rate_hz: float = 150.0, planning_budget_s: float = 5.0) -> Planner:
     """Adapt :func:`skilltransfer.sim.plan_transition` to :data:`Planner`.
 
@@ -194,7 +194,7 @@ def run_knot_job(out_dir: pathlib.Path | str, *, n_demos: int = 30, seed: int = 
     T_new[:3, 3] = ORGAN_ORIGIN + shift
     execute, plan, sim_note = sim_tools() if use_sim else (None, None, "disabled")
     organ_centre = tuple(float(x) for x in (T_new[:3, 3] - [0.0, 0.0, 0.04]))  # organ top is 4 cm above
-    planner = _planner_from_sim(plan, "four_arm", organ_centre, rate_hz) if plan is not None else None
+    planner = planner_from_sim(plan, "four_arm", organ_centre, rate_hz) if plan is not None else None
     t0 = time.perf_counter()
     inst: InstantiatedTask = instantiate_task(kb, {"organ": T_new}, rate_hz=rate_hz, planner=planner)
     timings["instantiate_s"] = time.perf_counter() - t0
