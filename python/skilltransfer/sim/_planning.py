@@ -9,8 +9,9 @@ is shortcut and B-spline smoothed (OMPL's ``simplifyMax``), re-checked densely, 
 time-parameterised with a trapezoidal speed profile along its arc length.
 
 The validity checker uses the same :class:`~skilltransfer.sim.ClearanceMonitor` as execution:
-the C++ fast path for primitive zones, python-fcl (BVH meshes, one broad-phase call per state)
-as soon as a zone is a mesh; ``backend="fcl"`` forces python-fcl.
+the C++ fast path for primitive zones and instrument pairs, and as soon as a zone is a mesh,
+python-fcl BVH distances for the mesh pairs a bounding-sphere bound cannot clear (the culled
+``"mixed"`` query, see :mod:`skilltransfer.sim._fcl`); ``backend="fcl"`` forces python-fcl.
 """
 
 from __future__ import annotations
@@ -173,8 +174,8 @@ def plan_transition(start_xyz: Sequence[float], goal_xyz: Sequence[float], *, sc
         OMPL's global random seed. OMPL accepts it only before it has drawn its first random
         number, so it applies to the first plan of a process (later plans continue the stream).
     backend : {"auto", "fast", "fcl", "fcl_pairwise"}
-        Validity checks: "auto" picks the C++ fast path for primitive zones and python-fcl (BVH
-        meshes, broad phase) as soon as a zone is a mesh.
+        Validity checks: "auto" picks the C++ fast path for primitive zones and, as soon as a
+        zone is a mesh, the culled python-fcl query for the mesh pairs (BVH meshes).
 
     Returns
     -------
