@@ -20,8 +20,8 @@ from ._campaign import (
     run_campaign,
     summarise_records,
 )
-from ._executors import LocalExecutor, RayExecutor, make_executor
+from ._executors import ForkSlot, LocalExecutor, RayExecutor, make_executor
 
 __all__ = ["Campaign", "CampaignResult", "RunSpec", "execute_run", "grid", "random_sample",
            "read_journal", "run_campaign", "summarise_records", "LocalExecutor", "RayExecutor",
-           "make_executor"]
+           "make_executor", "ForkSlot"]

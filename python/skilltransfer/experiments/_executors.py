@@ -25,7 +25,7 @@ from typing import Any
 from ..errors import InvalidInputError
 from ._campaign import RunSpec, _scalar, execute_run
 
-__all__ = ["LocalExecutor", "RayExecutor", "make_executor"]
+__all__ = ["ForkSlot", "LocalExecutor", "RayExecutor", "make_executor", "run_in_fresh_fork"]
 
 
 def _call(args: tuple) -> dict:
