@@ -173,3 +173,28 @@ def test_bad_feature_input(twin_tasks):
     r = ArmRecording(time=np.arange(3.0), position=np.zeros((3, 3)),
                      orientation=np.repeat(np.eye(3)[None], 3, axis=0))
     np.testing.assert_array_equal(arm_features(r, ("axis",)), [[0, 0, 1]] * 3)
+
+
+def test_cli_trains_and_classifies_with_the_gripper(twin_tasks, tmp_path, capsys):
+    from skilltransfer.cli import main
+    from skilltransfer.io import save_demonstration
+
+    demos, _ = twin_tasks
+    files = {}
+    for name, ds in demos.items():
+        files[name] = []
+        for i, d in enumerate(ds):
+            f = tmp_path / f"{name}{i}.npz"
+            save_demonstration(d, f)
+            files[name].append(str(f))
+    lib = str(tmp_path / "lib")
+    for name, fs in files.items():
+        assert main(["recognize", "train", "--task", name, *fs[:3], "--out", lib, "--structure", "clustered",
+                     "--features", "gripper"]) == 0
+    assert [t.features for t in TaskLibrary.load(lib)] == [("gripper",)] * 2
+    capsys.readouterr()
+    for name, fs in files.items():
+        assert main(["recognize", "classify", lib, fs[3], "--json", "--online"]) == 0
+        res = json.loads(capsys.readouterr().out)
+        # The motions are alike: only the gripper tells the tasks apart, offline and online.
+        assert res["task"] == name and res["identified_at_s"] is not None
