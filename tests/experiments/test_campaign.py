@@ -130,3 +130,20 @@ def test_a_run_that_kills_its_process_is_an_error_record_and_the_rest_go_on(tmp_
     assert bad["status"] == "error" and bad["error"].startswith("BrokenProcessPool")
     assert bad["param.crash"] is True
     assert sum(r["status"] == "ok" for r in res.records) == 3
+
+
+def test_an_iteration_budget_makes_a_plan_independent_of_the_machine_load(tmp_path):
+    # Every validity check slowed by 1 ms stands for a loaded machine. Fresh processes (the
+    # executor), because OMPL's seed applies to a process's first plan only.
+    base = {"radius_m": 0.016}
+    it = {**base, "max_iterations": 100, "max_time_s": 60.0}
+    wall = {**base, "max_time_s": 0.05}
+    runs = [RunSpec("idle_iterations", it, 5), RunSpec("loaded_iterations", {**it, "validity_delay_s": 0.001}, 5),
+            RunSpec("idle_wall", wall, 5), RunSpec("loaded_wall", {**wall, "validity_delay_s": 0.001}, 5)]
+    res = run_campaign(Campaign("load", PLAN, runs, preload=("skilltransfer.sim._planning",)), tmp_path,
+                       executor=LocalExecutor(2), progress=False)
+    rec = {r["run_id"]: r for r in res.records}
+    assert {r["status"] for r in rec.values()} == {"ok"}
+    assert rec["loaded_iterations"]["digest"] == rec["idle_iterations"]["digest"]
+    # The wall-clock budget alone is what made records depend on the load.
+    assert rec["loaded_wall"]["digest"] != rec["idle_wall"]["digest"]

@@ -28,7 +28,9 @@ def planned_transition(params: dict[str, Any], seed: int) -> dict[str, Any]:
     """One OMPL transition around an obstacle (seeded): path length and a digest.
 
     ``params["mesh"]`` makes the obstacle a 320-triangle icosphere (python-fcl validity checks)
-    instead of a sphere primitive (C++ fast path).
+    instead of a sphere primitive (C++ fast path). ``max_time_s`` (default 2 s) and
+    ``max_iterations`` are the planning budgets; ``validity_delay_s`` slows every validity check
+    down (a loaded machine, simulated).
 
     OMPL's seed applies to the first plan of a process only, so this result is reproducible
     exactly when every run gets a fresh process, which both executors guarantee.
@@ -39,12 +41,28 @@ def planned_transition(params: dict[str, Any], seed: int) -> dict[str, Any]:
     from ..sim._mesh import icosphere
 
     r = float(params.get("radius_m", 0.015))
+    delay = float(params.get("validity_delay_s", 0.0))
+    if delay > 0:  # a slow machine, simulated: every validity check of this process waits
+        import time
+
+        from ..sim import _planning
+
+        check = _planning.TransitionPlanner.is_valid
+
+        def slow(self, p, _check=check):
+            time.sleep(delay)
+            return _check(self, p)
+
+        _planning.TransitionPlanner.is_valid = slow
+    budget = {"max_time_s": float(params.get("max_time_s", 2.0))}
+    if params.get("max_iterations"):
+        budget["max_iterations"] = int(params["max_iterations"])
     if params.get("mesh"):
         obstacle = ForbiddenZone("obstacle", "mesh", (0.0, 0.0, 0.12), (0, 0, 0), 0.003, mesh=icosphere(r, 2))
     else:
         obstacle = ForbiddenZone("obstacle", "sphere", (0.0, 0.0, 0.12), (r, 0, 0), 0.003)
     t, p = plan_transition((-0.04, 0.0, 0.12), (0.04, 0.0, 0.12), scene="two_arm", arm="left",
-                           zones=default_zones(extra=[obstacle]), seed=int(seed), max_time_s=2.0)
+                           zones=default_zones(extra=[obstacle]), seed=int(seed), **budget)
     length = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
     return {"path_length_m": length, "n_samples": int(len(t)),
             "digest": hashlib.sha1(np.round(p, 9).tobytes()).hexdigest()[:16]}

@@ -44,6 +44,10 @@ PRELOAD = ("skilltransfer.pipelines.campaign_safety", "skilltransfer.sim._planni
 FORCE_LIMIT_N = 4.0
 RATE_HZ = 150.0
 POOL_SIZE = 12
+#: RRT-Connect iterations per planned section (the sections of 10,000 runs needed at most 3;
+#: a section without a path costs this many) and the wall-clock cap that only guards a hang [s].
+PLAN_ITERATIONS = 100
+PLAN_CAP_S = 30.0
 #: Instrument-instrument clearance the pre-execution check demands [m] (shaft-shaft/shaft-jaw).
 PREFLIGHT_CLEARANCE_M = 0.0
 
@@ -250,10 +254,12 @@ def safety_run(params: dict[str, Any], seed: int) -> dict[str, Any]:
 
     def planner(start, goal, arm, max_time_s):
         try:
+            # An iteration budget, not a wall-clock one: on a loaded machine a wall-clock budget
+            # ran out for sections that plan on an idle one (3 of the first 10,000 runs), and the
+            # record depended on the load; the cap in seconds only guards against a hang.
             return plan_transition(start, goal, scene="four_arm", arm=arm, zones=zones,
-                                   organ_position=tuple(organ_centre),
-                                   max_time_s=min(1.0, max(max_time_s, 0.1)), rate_hz=rate,
-                                   seed=int(seed) % (2**31 - 1))
+                                   organ_position=tuple(organ_centre), max_iterations=PLAN_ITERATIONS,
+                                   max_time_s=PLAN_CAP_S, rate_hz=rate, seed=int(seed) % (2**31 - 1))
         except SkillTransferError as exc:
             planner_refusals.append(f"{arm}: {exc}")
             raise

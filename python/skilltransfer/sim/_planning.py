@@ -147,7 +147,8 @@ def plan_transition(start_xyz: Sequence[float], goal_xyz: Sequence[float], *, sc
                     zones: Sequence[ForbiddenZone] | None = None,
                     other_tips: Mapping[str, Sequence[float]] | None = None,
                     speed_m_s: float = 0.03, accel_m_s2: float = 0.15, rate_hz: float = 150.0,
-                    seed: int = 7, backend: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+                    seed: int = 7, backend: str = "auto",
+                    max_iterations: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Plan a collision-free, smoothed, time-parameterised tip path.
 
     Parameters
@@ -160,7 +161,14 @@ def plan_transition(start_xyz: Sequence[float], goal_xyz: Sequence[float], *, sc
     arm : str
         The moving arm.
     max_time_s : float
-        Planning time budget [s].
+        Planning time budget [s] (wall clock). Alone, it makes the result depend on the machine's
+        load: a search that finds a path in time on an idle machine can run out of time on a
+        loaded one.
+    max_iterations : int, optional
+        Deterministic budget: the search stops after this many RRT-Connect iterations (or at
+        ``max_time_s``, then only a safety cap, whichever comes first). With a cap generous
+        enough never to bind, the same seed gives the same result on any machine and load;
+        campaigns use it.
     organ_position : array_like, shape (3,)
     zones : sequence of ForbiddenZone, optional
         Default: :func:`default_zones` at ``organ_position``.
@@ -229,10 +237,16 @@ def plan_transition(start_xyz: Sequence[float], goal_xyz: Sequence[float], *, sc
         s0[i], s1[i] = float(start[i]), float(goal[i])
     ss.setStartAndGoalStates(s0, s1)
     ss.setPlanner(og.RRTConnect(si))
-    solved = ss.solve(float(max_time_s))
+    if max_iterations is None:
+        solved = ss.solve(float(max_time_s))
+        budget = f"{max_time_s} s"
+    else:
+        check_positive(max_iterations, "max_iterations")
+        solved = ss.solve(_iteration_budget(int(max_iterations), float(max_time_s)))
+        budget = f"{int(max_iterations)} iterations"
     if not solved or not ss.haveExactSolutionPath():
         raise NotConvergedError(f"plan_transition: no path for arm {arm!r} from {start.tolist()} to "
-                                f"{goal.tolist()} within {max_time_s} s")
+                                f"{goal.tolist()} within {budget}")
     raw = _points(ss.getSolutionPath())
     ss.simplifySolution(float(max_time_s))
     smooth = _points(ss.getSolutionPath())
@@ -241,6 +255,33 @@ def plan_transition(start_xyz: Sequence[float], goal_xyz: Sequence[float], *, sc
         raise NotConvergedError("plan_transition: planned path failed the dense re-check")
     points[0], points[-1] = start, goal
     return time_parameterise(points, speed_m_s=speed_m_s, accel_m_s2=accel_m_s2, rate_hz=rate_hz)
+
+
+#: Iterations the last :func:`_iteration_budget` condition counted (for tests and benchmarks).
+LAST_ITERATIONS = 0
+
+
+def _iteration_budget(n: int, cap_s: float):
+    """An OMPL termination condition: true after ``n`` checks or ``cap_s`` seconds.
+
+    RRT-Connect checks its termination condition once per iteration (``while (!ptc)``), so
+    counting the checks counts iterations: a budget that does not depend on the machine's speed
+    or load (OMPL's own ``IterationTerminationCondition`` is not in the Python bindings).
+    """
+    import time
+
+    from ompl import base as ob
+
+    global LAST_ITERATIONS
+    LAST_ITERATIONS = 0
+    deadline = time.monotonic() + cap_s
+
+    def done() -> bool:
+        global LAST_ITERATIONS
+        LAST_ITERATIONS += 1
+        return LAST_ITERATIONS > n or time.monotonic() > deadline
+
+    return ob.PlannerTerminationCondition(done)
 
 
 def _points(path) -> np.ndarray:
