@@ -146,11 +146,17 @@ def _scalar(v: Any) -> Any:
     return json.dumps(v, default=str)
 
 
+def run_record(run_id: str, params: Mapping[str, Any], seed: int) -> dict[str, Any]:
+    """The columns every record of a run starts with: ``run_id``, ``seed``, ``param.<name>``."""
+    rec: dict[str, Any] = {"run_id": run_id, "seed": int(seed)}
+    rec.update({f"param.{k}": _scalar(v) for k, v in params.items()})
+    return rec
+
+
 def execute_run(function: str, run_id: str, params: Mapping[str, Any], seed: int) -> dict[str, Any]:
     """Run one campaign run in this process; never raises (failures become records)."""
     t0, c0 = time.perf_counter(), time.process_time()
-    rec: dict[str, Any] = {"run_id": run_id, "seed": int(seed)}
-    rec.update({f"param.{k}": _scalar(v) for k, v in params.items()})
+    rec = run_record(run_id, params, seed)
     try:
         out = _resolve(function)(dict(params), int(seed))
         if not isinstance(out, Mapping):

@@ -23,7 +23,7 @@ from collections.abc import Iterator, Sequence
 from typing import Any
 
 from ..errors import InvalidInputError
-from ._campaign import RunSpec, _scalar, execute_run
+from ._campaign import RunSpec, execute_run, run_record
 
 __all__ = ["ForkSlot", "LocalExecutor", "RayExecutor", "make_executor", "run_in_fresh_fork"]
 
@@ -37,8 +37,8 @@ class ForkSlot:
     """One run at a time, each in a new fork of this process's warm ``forkserver``.
 
     A slot is a one-process pool that replaces its process after every run. A run that kills
-    its process (a segfault in a native library, ``os._exit``) becomes an error record of that
-    run (a slot runs one run at a time, so the culprit is known) and the slot starts a new pool;
+    its process (a segfault in a native library, ``os._exit``) twice, in two new pools, becomes an
+    error record of that run (a slot runs one run at a time, so the culprit is known);
     ``multiprocessing.Pool`` would wait for that run's result forever.
 
     Parameters
@@ -55,19 +55,24 @@ class ForkSlot:
 
     def run(self, function: str, run_id: str, params: dict, seed: int) -> dict:
         """The run's record (never raises)."""
-        if self._pool is None:
-            ctx = mp.get_context("forkserver")
-            ctx.set_forkserver_preload(["skilltransfer.experiments._campaign", *self.preload])
-            self._pool = ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1)
-        try:
-            return self._pool.submit(_call, (function, run_id, dict(params), seed)).result()
-        except BrokenProcessPool as exc:
-            self.close()
-            rec: dict[str, Any] = {"run_id": run_id, "seed": int(seed)}
-            rec.update({f"param.{k}": _scalar(v) for k, v in params.items()})
-            rec.update({"status": "error", "error": f"BrokenProcessPool: the run's process died ({exc})"[:500],
-                        "wall_s": 0.0, "cpu_s": 0.0})
-            return rec
+        # A process that dies is given one more try in a new pool: a run that kills its process
+        # does so again (runs are deterministic), a broken pool that was not the run's doing
+        # does not.
+        error: BaseException | None = None
+        for _ in range(2):
+            if self._pool is None:
+                ctx = mp.get_context("forkserver")
+                ctx.set_forkserver_preload(["skilltransfer.experiments._campaign", *self.preload])
+                self._pool = ProcessPoolExecutor(1, mp_context=ctx, max_tasks_per_child=1)
+            try:
+                return self._pool.submit(_call, (function, run_id, dict(params), seed)).result()
+            except BrokenProcessPool as exc:
+                self.close()
+                error = exc
+        rec = run_record(run_id, params, seed)
+        rec.update({"status": "error", "error": f"BrokenProcessPool: the run's process died twice ({error})"[:500],
+                    "wall_s": 0.0, "cpu_s": 0.0})
+        return rec
 
     def close(self) -> None:
         if self._pool is not None:
