@@ -11,7 +11,9 @@ folder, and writes ``results.csv`` (+ ``results.parquet`` if pyarrow is installe
 Appending: the parent process is the only writer; each record is one ``write`` of one line on
 a file opened with ``O_APPEND`` followed by ``fsync``, so an interrupted campaign leaves whole
 records (a torn last line from a power cut is ignored when reading back). Re-running the same
-campaign reads the journal and skips every run already recorded.
+campaign reads the journal and skips every run already recorded. Each call is a *segment* of
+the campaign, logged in ``segments.jsonl`` (:mod:`._segments`), so that ``summary.json`` gives the
+end-to-end wall time of a campaign that was interrupted and resumed.
 """
 
 from __future__ import annotations
@@ -23,7 +25,6 @@ import io
 import itertools
 import json
 import math
-import os
 import pathlib
 import sys
 import time
@@ -35,6 +36,7 @@ import numpy as np
 
 from .._atomic import atomic_write_bytes, atomic_write_text
 from ..errors import InvalidInputError
+from ._segments import SEGMENTS, AppendOnlyJsonl, SegmentLog, read_jsonl, summarise_segments
 
 __all__ = ["RunSpec", "Campaign", "grid", "random_sample", "run_campaign", "CampaignResult",
            "execute_run", "read_journal"]
@@ -174,30 +176,7 @@ def execute_run(function: str, run_id: str, params: Mapping[str, Any], seed: int
 
 def read_journal(path: str | pathlib.Path) -> list[dict[str, Any]]:
     """Records of ``runs.jsonl`` (a torn last line is skipped)."""
-    p = pathlib.Path(path)
-    if not p.is_file():
-        return []
-    out = []
-    for line in p.read_text(encoding="utf-8").splitlines():
-        try:
-            out.append(json.loads(line))
-        except json.JSONDecodeError:
-            continue
-    return out
-
-
-class _Journal:
-    def __init__(self, path: pathlib.Path) -> None:
-        self.path = path
-        self._fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_APPEND, 0o644)
-
-    def append(self, rec: Mapping[str, Any]) -> None:
-        line = (json.dumps(rec, sort_keys=True) + "\n").encode()
-        os.write(self._fd, line)
-        os.fsync(self._fd)
-
-    def close(self) -> None:
-        os.close(self._fd)
+    return read_jsonl(path)
 
 
 class _Progress:
@@ -284,21 +263,33 @@ def run_campaign(campaign: Campaign, out_dir: str | pathlib.Path, *, executor: A
     todo = [r for r in campaign.runs if r.run_id not in done]
     bar = _Progress(len(todo), campaign.name, progress)
     t0 = time.perf_counter()
-    journal = _Journal(journal_path)
+    journal = AppendOnlyJsonl(journal_path)
+    segment = SegmentLog(out, ex.describe(), len(todo), len(done)) if todo else None
+    interrupted: str | None = None
     try:
         for rec in ex.map(campaign.function, todo, preload=campaign.preload):
             journal.append(rec)
             previous[rec["run_id"]] = rec
             bar.update(rec.get("status") == "ok")
+            if segment is not None:
+                segment.run_finished()
+    except BaseException as exc:  # Ctrl-C included: the segment's end is still recorded
+        interrupted = type(exc).__name__
+        raise
     finally:
         journal.close()
+        if segment is not None:
+            segment.close(interrupted=interrupted)
     wall = time.perf_counter() - t0
     records = [previous[r.run_id] for r in campaign.runs if r.run_id in previous]
     summary = summarise_records(records)
     summary.update({"campaign": campaign.name, "function": campaign.function, "n_runs": len(campaign.runs),
                     "executor": ex.describe(), "this_call": {"executed": len(todo), "skipped": len(done),
                                                              "wall_s": wall,
-                                                             "runs_per_s": len(todo) / wall if wall > 0 else None}})
+                                                             "runs_per_s": len(todo) / wall if wall > 0 else None},
+                    # every call that worked on the campaign, so interrupted campaigns get their
+                    # end-to-end wall time (see _segments)
+                    "segments": summarise_segments(read_jsonl(out / SEGMENTS))})
     if summarise is not None:
         summary.update(summarise(records))
     files = write_results(records, out, summary, plot)
