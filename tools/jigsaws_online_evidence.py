@@ -22,6 +22,12 @@ Variants (docs/guidance.md, "Online identification: ..."):
     of the training trials' type sequences, add-``alpha`` smoothing); a movement's evidence is
     the chain's one-step predictive log-likelihood (the Forward recursion over types), i.e. the
     task as an *ordered* sequence of primitives (eqs. 6-7) rather than a bag of them.
+``layout``
+    The CHMM evidence plus ``w`` times the log-posterior of that discriminant (scikit-learn's
+    LDA, equal priors, trained on the training surgeons' trials at the prefixes 4-30 s), at
+    each movement's end: the proxy that led to the recognizer's layout evidence
+    (``recognition/_layout.py``); features the mean ("mean") or the mean and spread
+    ("mean+std") of the tool vector, ``w`` and the feature set fixed or chosen on the inner folds.
 ``lda``
     Not a CHMM: linear discriminant analysis (equal priors) of the mean left-minus-right tool
     vector over the first ``T`` seconds, trained on the training surgeons' trials at the same
@@ -203,6 +209,51 @@ def nested(cache: dict, evidence, settings) -> dict:
     return {**tot, "chosen": chosen}
 
 
+def _tool_vector_feature(d, t_s: float, kind: str) -> np.ndarray:
+    left, right = d["left"], d["right"]
+    m = (left.time - left.time[0]) <= max(t_s, 0.5)
+    rel = left.position[m] - right.position[m]
+    return rel.mean(axis=0) if kind == "mean" else np.concatenate([rel.mean(axis=0), rel.std(axis=0)])
+
+
+class LayoutProxy:
+    """Evidence of the ``layout`` variant (LDAs and features cached per training set)."""
+
+    def __init__(self, demos: dict) -> None:
+        self.demos = demos
+        self.by_name = {n: d for (_, _, n), d in demos.items()}
+        self.tasks = sorted({t for t, _, _ in demos})
+        self._lda: dict = {}
+        self._feat: dict = {}
+
+    def _posterior(self, kind: str, name: str, t: float, train) -> dict[str, float]:
+        from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
+
+        key = (kind, tuple(train))
+        if key not in self._lda:
+            X, y = [], []
+            for (task, s, _), d in self.demos.items():
+                if s in train:
+                    for ts in (4.0, 8.0, 12.0, 16.0, 20.0, 30.0):
+                        X.append(_tool_vector_feature(d, ts, kind))
+                        y.append(task)
+            self._lda[key] = LinearDiscriminantAnalysis(priors=[1 / len(self.tasks)] * len(self.tasks)).fit(X, y)
+        fk = (kind, name, round(t, 2))
+        if fk not in self._feat:
+            self._feat[fk] = _tool_vector_feature(self.by_name[name], t, kind)
+        c = self._lda[key]
+        return dict(zip(c.classes_, c.predict_log_proba([self._feat[fk]])[0]))
+
+    def evidence(self, res, name, train, setting):
+        kind, w = setting
+        out, prev = [], dict.fromkeys(self.tasks, 0.0)
+        for te, e in evidence_baseline(res, name, train, None):
+            lp = self._posterior(kind, name, te, train)
+            out.append((te, {x: e[x] + w * (lp[x] - prev[x]) for x in e}))
+            prev = lp
+        return out
+
+
 def lda_at(demos: dict, t_s: float) -> int:
     """Trials of held-out surgeons classified right by LDA on the mean tool vector over [0, t_s]."""
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
@@ -239,6 +290,10 @@ def main() -> None:
     rows += [(f"time_prior h={h:g} s", evidence_time_prior, [h]) for h in (3.0, 5.0, 10.0, 20.0)]
     rows += [("time_prior h chosen on inner folds", evidence_time_prior, [3.0, 5.0, 10.0, 20.0])]
     rows += [(f"chain alpha={a:g}", evidence_chain, [a]) for a in (0.1, 1.0)]
+    lay = LayoutProxy(demos)
+    rows += [(f"layout {k} w={w:g}", lay.evidence, [(k, w)]) for k in ("mean", "mean+std") for w in (0.5, 1, 2, 5)]
+    rows += [("layout, set and w chosen on inner folds", lay.evidence,
+              [(k, w) for k in ("mean", "mean+std") for w in (0.5, 1, 2, 5)])]
     print(f"{'variant':38s} full  identified  first third  ceiling at 1/3   (of 44)")
     for label, fn, settings in rows:
         r = nested(cache, fn, settings)

@@ -36,6 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--json", action="store_true", help="print the result as JSON")
     c.add_argument("--online", action="store_true", help="replay through the windowed state machine")
     c.add_argument("--recognizer", default="chmm")
+    c.add_argument("--layout-weight", type=float, default=None,
+                   help="weight of the instruments' layout in the evidence (default: the recognizer's, 2; 0: off)")
     c.set_defaults(func=classify)
     lo = sp.add_parser("loso", help="leave-one-surgeon-out evaluation on JIGSAWS kinematics (a campaign)")
     lo.add_argument("data", type=pathlib.Path, help="unpacked JIGSAWS folder, or one with the *.tar.xz archives")
@@ -48,6 +50,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="chmm position frame (default: the recognizer's, past_mean)")
     lo.add_argument("--features", nargs="+", default=None, choices=("gripper", "axis"),
                     help="extra chmm observations (default: the recognizer's, none)")
+    lo.add_argument("--layout-weight", type=float, default=None,
+                    help="fix the layout evidence's weight (default: chosen on the inner folds)")
     lo.add_argument("--executor", choices=("local", "ray"), default="local")
     lo.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     lo.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs (default: all cores)")
@@ -83,7 +87,8 @@ def train(args: argparse.Namespace) -> int:
 def classify(args: argparse.Namespace) -> int:
     from ..io import load_demonstration
 
-    rec = _recognizer_cls(args.recognizer).load(args.library)
+    kw = {} if args.layout_weight is None else {"layout_weight": args.layout_weight}
+    rec = _recognizer_cls(args.recognizer).load(args.library, **kw)
     demo = load_demonstration(args.demo)
     res = rec.classify_online(demo) if args.online else rec.classify(demo)
     out = res.as_json(online=args.online)
@@ -103,6 +108,8 @@ def loso(args: argparse.Namespace) -> int:
     params = {"frame": args.frame} if args.frame else {}
     if args.features:
         params["features"] = list(args.features)
+    if args.layout_weight is not None:
+        params["layout_weight"] = args.layout_weight
     rep = run_loso(args.data, args.out, params=params or None, surgeons=args.surgeons, online=not args.offline,
                    nested=not args.no_nested, executor=ex)
     keys = ("n_trials", "full_correct", "full_accuracy", "online_correct", "online_first_third",

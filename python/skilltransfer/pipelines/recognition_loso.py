@@ -2,7 +2,8 @@
 
 Every held-out surgeon S is one run of a :class:`skilltransfer.experiments.Campaign`
 (:func:`run_fold`): the recognizer's decision parameters (the online evidence margin and the
-per-movement evidence clip) are chosen by an inner leave-one-surgeon-out on the *training*
+per-movement evidence clip, and the weight of the instruments' layout evidence) are chosen by
+an inner leave-one-surgeon-out on the *training*
 surgeons only (:func:`select_decision`); then one task per JIGSAWS task (knot tying, needle
 passing, suturing) is trained on all training surgeons and each trial of S is classified as a
 whole and online (replayed sample by sample through the state machine; how early in the trial
@@ -33,8 +34,9 @@ import numpy as np
 from .._atomic import atomic_open, atomic_write_text
 from ..errors import InvalidInputError
 
-__all__ = ["JIGSAWS_TASKS", "CLIP_GRID", "MARGIN_GRID", "find_trials", "loso_campaign", "run_fold",
-           "run_loso", "select_decision", "segment_evidence", "decide", "leader_at"]
+__all__ = ["JIGSAWS_TASKS", "CLIP_GRID", "LAYOUT_GRID", "MARGIN_GRID", "find_trials", "loso_campaign",
+           "run_fold", "run_loso", "select_decision", "segment_evidence", "layout_evidence", "with_layout",
+           "decide", "leader_at"]
 
 JIGSAWS_TASKS = ("Knot_Tying", "Needle_Passing", "Suturing")
 _TRIAL = re.compile(r"^(Knot_Tying|Needle_Passing|Suturing)_([A-Z])(\d{3})$")
@@ -44,6 +46,9 @@ CLIP_GRID: tuple[float | None, ...] = (None, 20.0, 10.0, 5.0, 2.0, 1.0)
 #: Candidate online margins [summed nats per point] of the inner selection (the previous fixed
 #: value, 20, is the largest).
 MARGIN_GRID: tuple[float, ...] = (1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 15.0, 20.0)
+#: Candidate weights of the layout evidence (``recognition._layout``); 0, the paper's CHMM
+#: evidence alone, first, so that ties keep it.
+LAYOUT_GRID: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0, 5.0)
 
 
 def find_trials(root: str | pathlib.Path) -> dict[str, list[tuple[str, pathlib.Path]]]:
@@ -104,24 +109,62 @@ def segment_evidence(rec, demo) -> list[tuple[float, dict[str, float]]]:
     return out
 
 
+def layout_evidence(rec, demo, t_ends: Sequence[float]) -> list[dict[str, float]]:
+    """The layout log-posterior per task over the samples of ``demo`` up to each of ``t_ends``
+    (seconds into the trial: the movement ends of :func:`segment_evidence`); ``[]`` when the
+    library has no layout statistics or ``demo`` lacks the instrument pair."""
+    from ..recognition._layout import layout_feature, layout_log_posterior
+
+    lib = rec.library_
+    stats = {t.name: t.layout for t in lib}
+    pairs = {s.arms if s is not None else None for s in stats.values()}
+    pair = next(iter(pairs)) if len(pairs) == 1 else None
+    if pair is None or not all(a in demo.arm_names for a in pair):
+        return []
+    return [layout_log_posterior(stats, layout_feature(demo, pair, t)) for t in t_ends]
+
+
+def with_layout(evidence: Sequence[tuple[float, Mapping[str, float]]], layout: Sequence[Mapping[str, float]],
+                weight: float) -> list[tuple]:
+    """``evidence`` entries extended by the weighted change of the layout log-posterior since the
+    previous movement (an unclipped third element, see :func:`decide`): the running sum then
+    holds the CHMM evidence plus ``weight`` x the layout's current log-posterior."""
+    if not layout or weight == 0.0:
+        return list(evidence)
+    out, prev = [], dict.fromkeys(layout[0], 0.0)
+    for (t, sc), lp in zip(evidence, layout):
+        out.append((t, sc, {k: weight * (lp[k] - prev[k]) for k in lp}))
+        prev = lp
+    return out
+
+
+def _increment(entry, clip: float | None) -> dict[str, float]:
+    from ..recognition import clipped_evidence
+
+    e = clipped_evidence(entry[1], clip)
+    if len(entry) > 2:  # the layout's part is not a movement's: it is not clipped
+        e = {k: e[k] + entry[2][k] for k in e}
+    return e
+
+
 def decide(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | None,
            margin: float) -> tuple[str | None, str | None, float | None]:
     """Full-trial decision and online identification from per-movement scores.
 
     Returns ``(task of the whole trial, identified task, identification time [s])`` under the
     recognizer's rule: each movement adds, per task, its score relative to the best task of
-    that movement, bounded below by ``-clip`` (``clip=None``: the raw score); a task is
-    identified once its sum leads every other by ``margin``.
+    that movement, bounded below by ``-clip`` (``clip=None``: the raw score), plus the entry's
+    unclipped third element if it has one (:func:`with_layout`); a task is identified once its
+    sum leads every other by ``margin``.
     """
-    from ..recognition import clipped_evidence
-
     if not evidence:
         return None, None, None
     names = list(evidence[0][1])
     total = dict.fromkeys(names, 0.0)
     ident: tuple[str | None, float | None] = (None, None)
-    for t, sc in evidence:
-        for k, v in clipped_evidence(sc, clip).items():
+    for entry in evidence:
+        t = entry[0]
+        for k, v in _increment(entry, clip).items():
             total[k] += v
         ranked = sorted(total.values(), reverse=True)
         lead = ranked[0] - (ranked[1] if len(ranked) > 1 else -math.inf)
@@ -144,13 +187,11 @@ def leader_at(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float
     >>> leader_at(ev, None, 2.5), leader_at(ev, None, 3.0), leader_at(ev, 2.0, 3.0), leader_at(ev, None, 0.5)
     ('a', 'b', 'a', None)
     """
-    from ..recognition import clipped_evidence
-
     total: dict[str, float] | None = None
-    for t, sc in evidence:
-        if t > t_s:
+    for entry in evidence:
+        if entry[0] > t_s:
             break
-        e = clipped_evidence(sc, clip)
+        e = _increment(entry, clip)
         total = dict(e) if total is None else {k: total[k] + e[k] for k in total}
     return None if total is None else max(total, key=total.get)
 
@@ -192,8 +233,10 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
     params : dict
         ``data`` (unpacked dataset folder), ``held_out`` (surgeon letter), ``recognizer`` (JSON
         object of ``chmm`` recognizer parameters), ``online`` (bool), ``nested`` (bool: select
-        ``evidence_clip`` and ``evidence_margin`` by inner leave-one-surgeon-out on the training
-        surgeons; otherwise the recognizer's parameters are used as given).
+        ``layout_weight`` (:data:`LAYOUT_GRID`), then ``evidence_clip`` and ``evidence_margin``
+        by inner leave-one-surgeon-out on the training surgeons; otherwise the recognizer's
+        parameters are used as given), ``select_layout`` (bool, default true: with false the
+        nested selection keeps the recognizer's ``layout_weight``).
     seed : int
         Unused by the (deterministic) recognizer; recorded by the campaign.
 
@@ -213,14 +256,24 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
     train_s = [s for s in surgeons if s != held]
     out: dict[str, Any] = {"held_out": held}
     if params.get("nested", True):
-        inner = []
+        inner = []  # (task, duration, CHMM evidence, layout log-posteriors) per inner trial
         for s_in in train_s:
             rec = _train(demos, [s for s in train_s if s != s_in], rparams)
-            inner += [(t, float(d.duration), segment_evidence(rec, d))
-                      for (t, s, _), d in demos.items() if s == s_in]
-        sel = select_decision(inner)
-        rparams.update(evidence_clip=sel["clip"], evidence_margin=sel["margin"])
+            for (t, s, _), d in demos.items():
+                if s == s_in:
+                    ev = segment_evidence(rec, d)
+                    inner.append((t, float(d.duration), ev, layout_evidence(rec, d, [e[0] for e in ev])))
+        weights = LAYOUT_GRID if params.get("select_layout", True) else (float(rparams.get("layout_weight", 0.0)),)
+        best = None
+        for w in weights:  # the layout weight first, then clip and margin for it
+            s_w = select_decision([(t, dur, with_layout(ev, lp, w)) for t, dur, ev, lp in inner])
+            key = (s_w["inner_online_first_third"], s_w["inner_full_correct"])
+            if best is None or key > best[0]:
+                best = (key, w, s_w)
+        _, w, sel = best
+        rparams.update(evidence_clip=sel["clip"], evidence_margin=sel["margin"], layout_weight=w)
         out.update({f"selected_{k}": v for k, v in sel.items()})
+        out["selected_layout_weight"] = w
     rec = _train(demos, train_s, rparams)
     rows = []
     for (task, s, name), d in demos.items():
@@ -230,8 +283,9 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
         row = {"trial": name, "surgeon": s, "task": task, "predicted": res.task,
                "correct": res.task == task, "duration_s": float(d.duration)}
         if online:  # the ceiling of any decision rule on this evidence (see leader_at)
-            row["leader_at_third"] = leader_at(segment_evidence(rec, d), rec.evidence_clip,
-                                               float(d.duration) / 3)
+            ev = segment_evidence(rec, d)
+            ev = with_layout(ev, layout_evidence(rec, d, [e[0] for e in ev]), rec.layout_weight)
+            row["leader_at_third"] = leader_at(ev, rec.evidence_clip, float(d.duration) / 3)
         if online:
             row.update(identified_task=res.identified_task, identified_at_s=res.identified_at_s,
                        identified_fraction=(None if res.identified_at_s is None
@@ -270,7 +324,9 @@ def loso_campaign(data: str | pathlib.Path, *, params: Mapping[str, Any] | None 
     rjson = json.dumps(dict(params or {}), sort_keys=True)
     runs = []
     for s in held:
-        p = {"data": root, "held_out": s, "recognizer": rjson, "online": bool(online), "nested": bool(nested)}
+        p = {"data": root, "held_out": s, "recognizer": rjson, "online": bool(online), "nested": bool(nested),
+             # a layout weight given by the caller is kept; otherwise the inner folds choose it
+             "select_layout": "layout_weight" not in (params or {})}
         digest = hashlib.sha1(json.dumps(p, sort_keys=True).encode()).hexdigest()[:10]
         runs.append(RunSpec(f"loso-{s}-{digest}", p, 0))
     return Campaign("recognition_loso", "skilltransfer.pipelines.recognition_loso:run_fold", runs,

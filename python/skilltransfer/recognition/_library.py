@@ -23,6 +23,7 @@ from ..storage import load_model, model_paths, save_model
 from ..errors import DataFormatError, InvalidInputError
 from ._chmm import GaussianCHMM
 from ._features import check_features, n_extra
+from ._layout import LayoutStats
 
 __all__ = ["PrimitiveModel", "TaskModel", "TaskLibrary", "TaskLibraryError",
            "LIBRARY_FORMAT", "LIBRARY_VERSION", "FRAMES"]
@@ -117,6 +118,9 @@ class TaskModel:
     features : tuple of str
         Extra observation dimensions between the position and the pseudo-time (``gripper``,
         ``axis``); empty: the paper's position-only CHMMs.
+    layout : LayoutStats, optional
+        The instruments' layout over the demonstrations (:mod:`._layout`; clustered tasks of
+        two-instrument recordings), for the layout evidence of :class:`TaskRecognizer`.
     """
 
     name: str
@@ -127,6 +131,7 @@ class TaskModel:
     structure: str = "ordered"
     info: Mapping[str, Any] = field(default_factory=dict)
     features: tuple[str, ...] = ()
+    layout: LayoutStats | None = None
 
     def __post_init__(self) -> None:
         if not self.name or not isinstance(self.name, str):
@@ -195,7 +200,8 @@ class TaskLibrary:
                               "length_m": float(p.length_m), "weight": float(p.weight)})
             tasks.append({"name": t.name, "n_points": int(t.n_points), "radius_m": float(t.radius_m),
                           "frame": t.frame, "structure": t.structure, "info": dict(t.info),
-                          "features": list(t.features), "primitives": prims})
+                          "features": list(t.features), "primitives": prims,
+                          **({"layout": t.layout.arrays()} if t.layout is not None else {})})
         jpath, _ = model_paths(path)
         jpath.parent.mkdir(parents=True, exist_ok=True)
         return save_model(path, LIBRARY_FORMAT, LIBRARY_VERSION, {"tasks": tasks})
@@ -232,9 +238,10 @@ class TaskLibrary:
                         np.asarray(p["setpoint_covariances"], float), float(p["full_threshold"]),
                         float(p["window_threshold"]), float(p["length_m"]), float(p.get("weight", 1.0))))
                 try:
+                    layout = LayoutStats.from_arrays(t["layout"]) if t.get("layout") is not None else None
                     task = TaskModel(str(t["name"]), tuple(prims), int(t["n_points"]), float(t["radius_m"]),
                                      str(t.get("frame", "absolute")), str(t.get("structure", "ordered")),
-                                     dict(t.get("info", {})), tuple(t.get("features", ())))
+                                     dict(t.get("info", {})), tuple(t.get("features", ())), layout)
                 except InvalidInputError as exc:
                     raise TaskLibraryError(f"{where}: {exc}") from None
                 tasks[task.name] = task

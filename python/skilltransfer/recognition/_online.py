@@ -39,6 +39,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ._forward import ModelBank
+from ._layout import RunningLayout, layout_log_posterior
 from ._library import TaskLibrary
 from ._features import n_extra, resample_with_features
 from ._resample import resample_to_count
@@ -157,13 +158,18 @@ class TaskRecognizer:
     evidence_clip : float, optional
         Clustered tasks: bound on one movement's evidence against a task (see
         :func:`clipped_evidence`); ``None`` (default) sums the raw scores.
+    layout_weight : float
+        Clustered tasks with layout statistics (:mod:`._layout`): weight of the layout
+        log-posterior in the evidence (0, the default here: CHMM evidence only). At each
+        finished movement the evidence is the CHMM sum plus ``layout_weight`` times the
+        log-posterior of the instruments' layout over every sample so far.
     """
 
     def __init__(self, library: TaskLibrary, guidance=None, *, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, min_samples: int = 4, smoothing_samples: int = 1,
                  window: int = 2, engage_fraction: float = 0.5, end_progress: float = 0.75,
                  evidence_margin: float = 20.0, evidence_clip: float | None = None,
-                 backend: str = "auto") -> None:
+                 backend: str = "auto", layout_weight: float = 0.0) -> None:
         if len(library) == 0:
             raise InvalidInputError("library: has no tasks")
         self.library = library
@@ -203,6 +209,12 @@ class TaskRecognizer:
         self.features: tuple[str, ...] = next(iter(feats))
         self._n_ext = n_extra(self.features)
         self.radius_m = min(radii)
+        self.layout_weight = float(layout_weight)
+        if not (self.layout_weight >= 0.0 and math.isfinite(self.layout_weight)):
+            raise InvalidInputError(f"layout_weight: expected a finite value >= 0, got {layout_weight!r}")
+        pairs = {t.layout.arms if t.layout is not None else None for t in library}
+        #: The (left, right) pair whose layout joins the evidence; None: layout not used.
+        self.layout_pair = next(iter(pairs)) if self.layout_weight > 0 and len(pairs) == 1 else None
         self._setpoint_sets: dict[tuple[str, int], object] = {}
         self._held: dict[tuple[str, int, str], int | None] = {}
         self.reset()
@@ -244,6 +256,8 @@ class TaskRecognizer:
         self._ebuf: dict[str, list[np.ndarray]] = {}
         self._e_now: dict[str, np.ndarray] = {}
         self._e_prev: dict[str, np.ndarray] = {}
+        self._layout = RunningLayout() if self.layout_pair is not None else None
+        self._layout_lp: dict[str, float] = dict.fromkeys(self.evidence, 0.0)
 
     def _arm(self, arm: str) -> None:
         if arm not in self._seg:
@@ -291,6 +305,10 @@ class TaskRecognizer:
                                             f"{list(self.features)}, got {e.size}")
                 self._e_now[arm] = e
         forces: dict[str, np.ndarray] = {}
+        if self._layout is not None:
+            a, b = self.layout_pair
+            if a in positions and b in positions:
+                self._layout.push(positions[a], positions[b])
         pm = self._past_mean
         if self._inter:
             raw = {a: np.asarray(x, dtype=float) for a, x in positions.items()}
@@ -540,6 +558,11 @@ class TaskRecognizer:
                                       self.evidence_clip)
         for k, s in scores.items():
             self.evidence[k] += s
+        if self._layout is not None and self._layout.n:
+            lp = layout_log_posterior({t.name: t.layout for t in self.library}, self._layout.feature())
+            for k, v in lp.items():  # the sum holds the layout's *current* log-posterior
+                self.evidence[k] += self.layout_weight * (v - self._layout_lp[k])
+            self._layout_lp = lp
         ranked = sorted(self.evidence.items(), key=lambda kv: -kv[1])
         lead = ranked[0][1] - (ranked[1][1] if len(ranked) > 1 else -math.inf)
         if self.state is RecognitionState.SEARCH:

@@ -30,6 +30,7 @@ from ..demonstration import ArmRecording, Demonstration
 from ..errors import InvalidInputError
 from ._chmm import GaussianCHMM, fit_chmm, with_pseudo_time
 from ._features import arm_features, check_features, resample_with_features
+from ._layout import layout_arms, layout_stats
 from ._gmr import anchor_endpoints, gmr
 from ._library import PrimitiveModel, TaskModel
 from ._resample import resample_to_count
@@ -201,7 +202,8 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
                segmenter=None, arms: Sequence[str] | None = None, n_states: int = 3,
                n_points: int = 20, n_setpoints: int = 50, radius_m: float = 0.002,
                window: int = 2, frame: str = "absolute", n_clusters: int = 6,
-               threshold_margin: float = 1.0, seed: int = 0, features: Sequence[str] = ()) -> TaskModel:
+               threshold_margin: float = 1.0, seed: int = 0, features: Sequence[str] = (),
+               layout: bool = False) -> TaskModel:
     """Encode a task from demonstrations (see the module docstring).
 
     Parameters
@@ -236,6 +238,9 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
         :data:`FEATURES`), between the position and the pseudo-time. They enter the evidence
         of finished movements (:func:`score_segment` with ``extras``); live guidance and the
         windowed evaluation use the position marginal as before. Default: position only.
+    layout : bool
+        ``clustered`` only: also store the instruments' layout statistics (:mod:`._layout`)
+        when the recordings have a left/right instrument pair.
 
     Raises
     ------
@@ -298,5 +303,9 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
         raise InvalidInputError("demonstrations: too few movements to form a primitive cluster")
     prims_t.sort(key=lambda x: x[0])
     info = {"demonstrations": demo_names, "rejected": [], "n_movements": total}
+    stats = None
+    pair = layout_arms(names) if layout else None
+    if pair is not None:
+        stats = layout_stats(demonstrations, pair)
     return TaskModel(name, tuple(p for _, p in prims_t), n_points, radius_m, frame, "clustered", info,
-                     features)
+                     features, stats)

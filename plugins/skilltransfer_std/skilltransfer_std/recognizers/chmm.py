@@ -11,6 +11,7 @@ machine for ordered tasks, evidence accumulation for clustered ones).
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from typing import Any
@@ -19,6 +20,7 @@ from skilltransfer.demonstration import Demonstration
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Classification, Recognizer
 from skilltransfer.recognition._features import check_features
+from skilltransfer.recognition._layout import layout_feature, layout_log_posterior
 from skilltransfer.recognition import (
     TaskLibrary,
     TaskRecognizer,
@@ -53,11 +55,9 @@ class ChmmRecognizer(Recognizer):
     min_speed_m_s, min_path_length_m, smoothing_samples
         Velocity segmentation.
     evidence_margin : float
-        Online, clustered tasks: log-score lead that identifies a task. The default, 3, is
-        what the nested leave-one-surgeon-out selection chose on JIGSAWS surgeons B-F in four
-        of five folds with ``frame="trial"`` (2 in the fifth); with ``past_mean`` the folds
-        chose 1-2 (``docs/guidance.md``). The default is unchanged: a fixed margin was not
-        evaluated on the outer folds.
+        Online, clustered tasks: log-score lead that identifies a task. The default, 1, is what
+        the nested leave-one-surgeon-out selection on JIGSAWS surgeons B-F chose in three of
+        five folds with the layout evidence (2 in the other two; ``docs/guidance.md``).
     evidence_clip : float or None
         Bound on one movement's evidence against a task [nats per point], whole trials and
         online alike (:func:`~skilltransfer.recognition.clipped_evidence`); ``None`` sums the
@@ -71,6 +71,15 @@ class ChmmRecognizer(Recognizer):
         Extra CHMM observations besides the position (``"gripper"``: gripper angle; ``"axis"``:
         the tool's z axis), used for the evidence of finished movements; recordings without
         them are scored on the position marginal (``docs/guidance.md``). Default: none.
+    layout_weight : float
+        Clustered tasks of two-instrument recordings: weight of the instruments' layout
+        (:mod:`skilltransfer.recognition._layout`: a linear discriminant of the running mean
+        and spread of the left-minus-right tool vector) in the evidence, added to the CHMM
+        sum as ``layout_weight`` x its log-posterior over the samples so far; 0 turns it off.
+        The default, 2, is what the nested selection chose in four of five folds (0.5 in the
+        fifth; candidates 0-5): JIGSAWS leave one surgeon out, online identification within the
+        first third 38/44 against 29/44 without it, full trials 43/44 both (``docs/guidance.md``).
+        Not in the paper.
     """
 
     name = "chmm"
@@ -78,10 +87,10 @@ class ChmmRecognizer(Recognizer):
     def __init__(self, structure: str = "auto", frame: str = "past_mean", n_states: int = 3,
                  n_points: int = 20, n_clusters: int = 6, min_speed_m_s: float = 0.01,
                  min_path_length_m: float = 0.01, smoothing_samples: int = 5,
-                 evidence_margin: float = 3.0, evidence_clip: float | None = None,
+                 evidence_margin: float = 1.0, evidence_clip: float | None = None,
                  threshold_margin: float = 10.0,
                  arms: Sequence[str] | None = None, features: Sequence[str] = (),
-                 library: TaskLibrary | None = None) -> None:
+                 layout_weight: float = 2.0, library: TaskLibrary | None = None) -> None:
         if structure not in ("auto", "ordered", "clustered"):
             raise InvalidInputError(f"structure: expected auto, ordered or clustered, got {structure!r}")
         self.structure = structure
@@ -97,6 +106,9 @@ class ChmmRecognizer(Recognizer):
         self.threshold_margin = float(threshold_margin)
         self.arms = list(arms) if arms is not None else None
         self.features = check_features(features)
+        self.layout_weight = float(layout_weight)
+        if not (self.layout_weight >= 0.0 and math.isfinite(self.layout_weight)):
+            raise InvalidInputError(f"layout_weight: expected a finite value >= 0, got {layout_weight!r}")
         self.library_ = library if library is not None else TaskLibrary()
 
     @property
@@ -117,7 +129,7 @@ class ChmmRecognizer(Recognizer):
         model = train_task(task, demonstrations, structure=structure, segmenter=seg, arms=self.arms,
                            n_states=self.n_states, n_points=self.n_points, frame=self.frame,
                            n_clusters=self.n_clusters, threshold_margin=self.threshold_margin,
-                           features=self.features)
+                           features=self.features, layout=True)
         self.library_ = self.library_.with_task(model)
         return self
 
@@ -130,17 +142,43 @@ class ChmmRecognizer(Recognizer):
         total = {name: 0.0 for name in self.library_.names}
         arms = self.arms or [a for a in demonstration.arm_names
                              if any(a in t.arms for t in self.library_)]
-        frame = next(iter(self.library_)).frame
-        feats = self._features(demonstration, arms)
-        for m in movement_segments(demonstration, self._segmenter(), arms, frame=frame, features=feats):
-            scores = score_segment(self.library_, m.arm, m.points, first_only=False, extras=m.extras)
-            # A task with no primitive for this arm cannot explain the movement.
-            ev = clipped_evidence({k: scores[k][0] if k in scores else -1e3 for k in total},
-                                  self.evidence_clip)
+        for _, ev in self.movement_evidence(demonstration, arms):
             for name in total:
                 total[name] += ev[name]
         best = max(total, key=total.get)
         return Classification(best, total)
+
+    def movement_evidence(self, demonstration: Demonstration, arms: Sequence[str] | None = None
+                          ) -> list[tuple[float, dict[str, float]]]:
+        """Per finished movement, in time order: (end time into the recording [s], the evidence
+        it adds per task), as :meth:`classify` sums it and :meth:`classify_online` accumulates it:
+        the (clipped) CHMM score, plus the change of the weighted layout log-posterior since the
+        previous movement (so that the running sum holds the layout's current log-posterior)."""
+        self._check()
+        arms = list(arms) if arms is not None else (self.arms or [
+            a for a in demonstration.arm_names if any(a in t.arms for t in self.library_)])
+        names = self.library_.names
+        frame = next(iter(self.library_)).frame
+        feats = self._features(demonstration, arms)
+        stats = {t.name: t.layout for t in self.library_}
+        pairs = {s.arms if s is not None else None for s in stats.values()}
+        pair = next(iter(pairs)) if self.layout_weight > 0 and len(pairs) == 1 else None
+        if pair is not None and not all(a in demonstration.arm_names for a in pair):
+            pair = None
+        t0 = float(demonstration[arms[0]].time[0])
+        prev = dict.fromkeys(names, 0.0)
+        out = []
+        for m in movement_segments(demonstration, self._segmenter(), arms, frame=frame, features=feats):
+            scores = score_segment(self.library_, m.arm, m.points, first_only=False, extras=m.extras)
+            # A task with no primitive for this arm cannot explain the movement.
+            ev = clipped_evidence({k: scores[k][0] if k in scores else -1e3 for k in names},
+                                  self.evidence_clip)
+            if pair is not None:
+                lp = layout_log_posterior(stats, layout_feature(demonstration, pair, float(m.t_end) - t0))
+                ev = {k: ev[k] + self.layout_weight * (lp[k] - prev[k]) for k in names}
+                prev = lp
+            out.append((float(m.t_end) - t0, ev))
+        return out
 
     def _features(self, demonstration: Demonstration, arms: Sequence[str]) -> tuple[str, ...]:
         """The library's extra observations if ``demonstration`` records them (else position only)."""
@@ -156,7 +194,8 @@ class ChmmRecognizer(Recognizer):
         self._check()
         offline = self.classify(demonstration)
         rec = TaskRecognizer(self.library_, None, evidence_margin=self.evidence_margin,
-                             evidence_clip=self.evidence_clip, min_samples=4, **self.seg_params)
+                             evidence_clip=self.evidence_clip, layout_weight=self.layout_weight,
+                             min_samples=4, **self.seg_params)
         arms = self.arms or [a for a in demonstration.arm_names
                              if any(a in t.arms for t in self.library_)]
         t = demonstration[arms[0]].time
