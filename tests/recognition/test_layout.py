@@ -151,3 +151,25 @@ def test_layout_increments_are_not_clipped_and_sum_to_the_current_posterior():
     assert full == ("a" if total_a > total_b else "b") == "b"
     assert ident == "a" and t == 1.0  # 'a' led by 5 after the first movement
     assert with_layout(ev, [], 2.0) == ev and with_layout(ev, lp, 0.0) == ev
+
+
+def test_cli_classify_layout_weight(twin_layouts, tmp_path, capsys):
+    import json
+
+    from skilltransfer.cli import main
+    from skilltransfer.io import save_demonstration
+
+    demos, recs = twin_layouts
+    recs[2.0].save(tmp_path / "lib")
+    f = tmp_path / "apart7.npz"
+    save_demonstration(demos["apart"][7], f)
+    capsys.readouterr()
+    out = {}
+    for w in ("0", "2"):
+        assert main(["recognize", "classify", str(tmp_path / "lib"), str(f), "--json", "--layout-weight", w]) == 0
+        out[w] = json.loads(capsys.readouterr().out)
+    assert out["2"]["task"] == "apart"
+    # without the layout the two tasks' CHMMs are the same: a tie
+    assert out["0"]["loglik"]["apart"] == pytest.approx(out["0"]["loglik"]["close"], abs=1e-6)
+    assert main(["recognize", "classify", str(tmp_path / "lib"), str(f), "--layout-weight", "-1"]) == 2
+    assert "layout_weight" in capsys.readouterr().err
