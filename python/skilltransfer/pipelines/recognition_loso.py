@@ -113,14 +113,12 @@ def layout_evidence(rec, demo, t_ends: Sequence[float]) -> list[dict[str, float]
     """The layout log-posterior per task over the samples of ``demo`` up to each of ``t_ends``
     (seconds into the trial: the movement ends of :func:`segment_evidence`); ``[]`` when the
     library has no layout statistics or ``demo`` lacks the instrument pair."""
-    from ..recognition._layout import layout_feature, layout_log_posterior
+    from ..recognition._layout import layout_feature, layout_log_posterior, library_layout
 
-    lib = rec.library_
-    stats = {t.name: t.layout for t in lib}
-    pairs = {s.arms if s is not None else None for s in stats.values()}
-    pair = next(iter(pairs)) if len(pairs) == 1 else None
-    if pair is None or not all(a in demo.arm_names for a in pair):
+    lay = library_layout(rec.library_)
+    if lay is None or not all(a in demo.arm_names for a in lay[1]):
         return []
+    stats, pair = lay
     return [layout_log_posterior(stats, layout_feature(demo, pair, t)) for t in t_ends]
 
 

@@ -29,7 +29,7 @@ from ..demonstration import Demonstration
 from ..errors import InvalidInputError
 
 __all__ = ["SAMPLE_TIMES_S", "LayoutStats", "RunningLayout", "layout_arms", "layout_feature",
-           "layout_log_posterior", "layout_stats"]
+           "layout_log_posterior", "layout_stats", "library_layout"]
 
 #: Prefix lengths of each demonstration that train the discriminant [s]: the layout must be
 #: told from the first seconds of a trial (the shortest JIGSAWS trial lasts 30.6 s).
@@ -74,6 +74,16 @@ def layout_arms(arms: Sequence[str]) -> tuple[str, str] | None:
         if "left" in a and a.replace("left", "right") in names:
             return a, a.replace("left", "right")
     return None
+
+
+def library_layout(library) -> tuple[dict[str, LayoutStats], tuple[str, str]] | None:
+    """The layout statistics per task and their instrument pair, if every task of ``library``
+    has them for the same pair (else ``None``: the layout evidence is not used)."""
+    stats = {t.name: t.layout for t in library}
+    pairs = {s.arms if s is not None else None for s in stats.values()}
+    if len(pairs) != 1 or None in pairs:
+        return None
+    return stats, next(iter(pairs))
 
 
 def layout_feature(demo: Demonstration, arms: tuple[str, str], t_s: float) -> np.ndarray:

@@ -39,7 +39,7 @@ import numpy as np
 
 from ..errors import InvalidInputError
 from ._forward import ModelBank
-from ._layout import RunningLayout, layout_log_posterior
+from ._layout import RunningLayout, layout_log_posterior, library_layout
 from ._library import TaskLibrary
 from ._features import n_extra, resample_with_features
 from ._resample import resample_to_count
@@ -212,9 +212,10 @@ class TaskRecognizer:
         self.layout_weight = float(layout_weight)
         if not (self.layout_weight >= 0.0 and math.isfinite(self.layout_weight)):
             raise InvalidInputError(f"layout_weight: expected a finite value >= 0, got {layout_weight!r}")
-        pairs = {t.layout.arms if t.layout is not None else None for t in library}
+        lay = library_layout(library) if self.layout_weight > 0 else None
         #: The (left, right) pair whose layout joins the evidence; None: layout not used.
-        self.layout_pair = next(iter(pairs)) if self.layout_weight > 0 and len(pairs) == 1 else None
+        self.layout_pair = None if lay is None else lay[1]
+        self._layout_stats = None if lay is None else lay[0]
         self._setpoint_sets: dict[tuple[str, int], object] = {}
         self._held: dict[tuple[str, int, str], int | None] = {}
         self.reset()
@@ -559,7 +560,7 @@ class TaskRecognizer:
         for k, s in scores.items():
             self.evidence[k] += s
         if self._layout is not None and self._layout.n:
-            lp = layout_log_posterior({t.name: t.layout for t in self.library}, self._layout.feature())
+            lp = layout_log_posterior(self._layout_stats, self._layout.feature())
             for k, v in lp.items():  # the sum holds the layout's *current* log-posterior
                 self.evidence[k] += self.layout_weight * (v - self._layout_lp[k])
             self._layout_lp = lp

@@ -20,7 +20,7 @@ from skilltransfer.demonstration import Demonstration
 from skilltransfer.errors import InvalidInputError
 from skilltransfer.plugins import Classification, Recognizer
 from skilltransfer.recognition._features import check_features
-from skilltransfer.recognition._layout import layout_feature, layout_log_posterior
+from skilltransfer.recognition._layout import layout_feature, layout_log_posterior, library_layout
 from skilltransfer.recognition import (
     TaskLibrary,
     TaskRecognizer,
@@ -160,11 +160,10 @@ class ChmmRecognizer(Recognizer):
         names = self.library_.names
         frame = next(iter(self.library_)).frame
         feats = self._features(demonstration, arms)
-        stats = {t.name: t.layout for t in self.library_}
-        pairs = {s.arms if s is not None else None for s in stats.values()}
-        pair = next(iter(pairs)) if self.layout_weight > 0 and len(pairs) == 1 else None
-        if pair is not None and not all(a in demonstration.arm_names for a in pair):
-            pair = None
+        lay = library_layout(self.library_) if self.layout_weight > 0 else None
+        if lay is not None and not all(a in demonstration.arm_names for a in lay[1]):
+            lay = None
+        stats, pair = lay if lay is not None else ({}, None)
         t0 = float(demonstration[arms[0]].time[0])
         prev = dict.fromkeys(names, 0.0)
         out = []
