@@ -113,3 +113,24 @@ def test_invalid_parameters_are_named():
         GaussianCHMM(np.ones(2) / 2, np.ones((2, 2)), np.zeros((2, 3)), np.tile(np.eye(3), (2, 1, 1)))
     with pytest.raises(InvalidInputError, match="positive definite"):
         GaussianCHMM(np.ones(2) / 2, np.eye(2), np.zeros((2, 3)), np.zeros((2, 3, 3)))
+
+
+def test_observation_noise_is_the_convolution_of_every_emission():
+    # Independent check by Monte Carlo: the density of x = y + e, y ~ N(mu, S), e ~ N(0, s^2 I),
+    # is E_y[N(x | y, s^2 I)]; a one-state model has no path sum to hide behind.
+    rng = np.random.default_rng(5)
+    m = random_model(rng, n=1, d=4, scale=0.004)
+    s = 0.003
+    noisy = m.marginal((0, 1, 2)).with_observation_noise(s)
+    x = m.means[0, :3] + rng.normal(0, 0.004, 3)
+    y = rng.multivariate_normal(m.means[0, :3], m.covars[0, :3, :3], size=400_000)
+    mc = multivariate_normal(np.zeros(3), s * s * np.eye(3)).pdf(y - x).mean()
+    assert noisy.loglik(x[None]) == pytest.approx(np.log(mc), abs=0.01)
+    assert noisy.loglik(x[None]) < m.marginal((0, 1, 2)).loglik(m.means[:1, :3])  # flatter peak
+    # Only the first ``dims`` components get the noise; zero noise is the model itself.
+    full = m.with_observation_noise(s, dims=3)
+    np.testing.assert_array_equal(full.covars[0, 3], m.covars[0, 3])
+    np.testing.assert_allclose(np.diag(full.covars[0])[:3] - np.diag(m.covars[0])[:3], s * s)
+    assert m.with_observation_noise(0.0) is m
+    with pytest.raises(InvalidInputError, match="std"):
+        m.with_observation_noise(-1e-3)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from skilltransfer.cli import main
 from skilltransfer.pipelines.guidance_study import METRICS, run_guidance_study
@@ -147,3 +148,44 @@ def test_study_cli_passes_the_operator_seed(tmp_path, monkeypatch):
     assert seen["seed"] == 11
     assert main(["guidance", "study", "--out", str(tmp_path), "--workers", "1"]) == 0
     assert seen["seed"] == 7  # the documented study's operators
+
+
+def test_demonstrations_complete_every_primitive_within_the_goal_tolerance():
+    # A demonstration is a successful execution: each primitive ends where the task accepts it
+    # as done (before, the ends scattered 2.5 mm per axis, 4 mm in 3-D, about the goal).
+    from skilltransfer.pipelines._guidance_tasks import GOAL_TOLERANCE_M, STUDY_TASKS, demonstrate
+
+    rng = np.random.default_rng(0)
+    for task in STUDY_TASKS.values():
+        for _ in range(5):
+            demo = demonstrate(task, rng=rng)
+            for arm in task.start:
+                p = demo[arm].position
+                # The positions the arm rests at (held still for the pause), after its start.
+                still = np.flatnonzero(np.all(np.diff(p, axis=0) == 0, axis=1))
+                rests = [p[i] for i in still if i == 0 or not np.array_equal(p[i], p[i - 1])][1:]
+                goals = [np.asarray(q.goal) for q in task.primitives if q.arm == arm]
+                assert len(rests) == len(goals)
+                for r, g in zip(rests, goals):
+                    assert np.linalg.norm(r - g) <= GOAL_TOLERANCE_M
+
+
+def test_operators_off_target_by_their_bias_engage_guidance_at_the_first_attempt():
+    # The operators aim 3.3 mm (per axis RMS) off the demonstrated paths. With the CHMMs as
+    # trained, users 3 and 7 of the default set never engaged peg-transfer guidance in three
+    # attempts once the demonstrations ended on their goals (windowed log-likelihood -13 to -315
+    # against a threshold of -9): live movements are evaluated with the operators' error.
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS
+    from skilltransfer.pipelines._operators import POSITION_ERROR_STD_M, make_operators, perform
+    from skilltransfer.pipelines.guidance_study import DEFAULT_LAW_PARAMS, SEGMENTATION, build_library
+    from skilltransfer.plugins import get_registry
+    from skilltransfer.recognition import TaskRecognizer
+
+    assert POSITION_ERROR_STD_M == pytest.approx(0.00332, abs=1e-5)
+    lib = build_library(tasks=("peg_transfer",))
+    assert all(p.position_noise_m == POSITION_ERROR_STD_M for p in lib["peg_transfer"].primitives)
+    for i in (2, 6):
+        op = make_operators(8, 7)[i]
+        law = get_registry().create("guidance", "proportional", **DEFAULT_LAW_PARAMS["proportional"])
+        run = perform(STUDY_TASKS["peg_transfer"], op, TaskRecognizer(lib, law, **SEGMENTATION))
+        assert [e.primitive for e in run["events"] if e.new.value == "guidance"] == [1, 2, 3], op.name

@@ -27,7 +27,30 @@ def test_round_trip_keeps_every_parameter(library, tmp_path):
             np.testing.assert_array_equal(v, q.chmm.arrays()[k])
         np.testing.assert_array_equal(p.setpoints, q.setpoints)
         assert (p.full_threshold, p.window_threshold) == (q.full_threshold, q.window_threshold)
+        assert p.position_noise_m == q.position_noise_m > 0
+        np.testing.assert_array_equal(p.position_chmm.covars, q.position_chmm.covars)
     assert not list(tmp_path.glob("*.pkl"))
+
+
+def test_libraries_without_a_position_noise_load_as_noise_free(library, tmp_path):
+    jpath = library.save(tmp_path / "lib")
+    doc = json.loads(jpath.read_text())
+    for p in doc["document"]["tasks"][0]["primitives"]:
+        p.pop("position_noise_m")
+    jpath.write_text(json.dumps(doc))
+    back = TaskLibrary.load(tmp_path / "lib")["peg_transfer"].primitives[0]
+    assert back.position_noise_m == 0.0
+    np.testing.assert_array_equal(back.position_chmm.covars, back.chmm.marginal((0, 1, 2)).covars)
+
+
+def test_a_negative_position_noise_is_refused_naming_the_primitive(library, tmp_path):
+    jpath = library.save(tmp_path / "lib")
+    doc = json.loads(jpath.read_text())
+    prims = doc["document"]["tasks"][0]["primitives"]
+    prims[1]["position_noise_m"] = -0.001
+    jpath.write_text(json.dumps(doc))
+    with pytest.raises(TaskLibraryError, match="primitive 1: position_noise_m"):
+        TaskLibrary.load(tmp_path / "lib")
 
 
 def test_corrupt_truncated_and_newer_files_are_named(library, tmp_path):

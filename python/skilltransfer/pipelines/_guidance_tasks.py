@@ -23,7 +23,12 @@ import numpy as np
 from ..demonstration import ArmRecording, Demonstration
 from ..timing import minimum_jerk
 
-__all__ = ["StudyTask", "PrimitiveSpec", "STUDY_TASKS", "demonstrate", "bezier"]
+__all__ = ["GOAL_TOLERANCE_M", "StudyTask", "PrimitiveSpec", "STUDY_TASKS", "demonstrate", "bezier"]
+
+#: How close to its goal a primitive must end to be done (the needle through the hole, the
+#: triangle on the peg) [m]: the simulated operators correct until they are this close, and a
+#: demonstration -- a successful execution -- ends this close too.
+GOAL_TOLERANCE_M = 0.001
 
 
 @dataclass(frozen=True)
@@ -73,12 +78,24 @@ def bezier(a: np.ndarray, b: np.ndarray, lift_m: float, s: np.ndarray) -> np.nda
     return (1 - s) ** 2 * a + 2 * (1 - s) * s * c + s ** 2 * b
 
 
+def _in_ball(rng: np.random.Generator, radius: float) -> np.ndarray:
+    """A point uniformly distributed in the ball of ``radius`` about the origin."""
+    d = rng.normal(size=3)
+    return radius * rng.uniform() ** (1.0 / 3.0) * d / np.linalg.norm(d)
+
+
 def demonstrate(task: StudyTask, rate_hz: float = 20.0, *, rng: np.random.Generator,
-                noise_m: float = 0.0025, pause_s: float = 0.5) -> Demonstration:
+                noise_m: float = 0.0025, pause_s: float = 0.5,
+                goal_tolerance_m: float = GOAL_TOLERANCE_M) -> Demonstration:
     """One demonstration of ``task``: every primitive in turn, the idle arm still.
 
-    The demonstrator follows the task's paths with a per-primitive random offset of the
-    via point and goal (``noise_m``) and a random duration (+-15 %), at the paper's 20 Hz.
+    The demonstrator starts ``noise_m`` (per axis) from the task's start and follows its paths
+    with a random arc height and duration (+-15 %), at the paper's 20 Hz. Each primitive ends
+    at a point drawn uniformly within ``goal_tolerance_m`` of its goal: a demonstration is a
+    successful execution (the expert's needle goes through the hole), so it ends where the task
+    accepts the movement as done -- the same tolerance the simulated operators correct to.
+    Before, the ends scattered by ``noise_m`` per axis (4 mm in 3-D), i.e. the demonstrations
+    "finished" primitives that an operator would still have had to correct.
     """
     pos = {arm: np.array(p, float) + rng.normal(0.0, noise_m, 3) for arm, p in task.start.items()}
     track: dict[str, list[np.ndarray]] = {arm: [p.copy()] for arm, p in pos.items()}
@@ -91,7 +108,7 @@ def demonstrate(task: StudyTask, rate_hz: float = 20.0, *, rng: np.random.Genera
 
     hold(pause_s)
     for prim in task.primitives:
-        goal = np.array(prim.goal) + rng.normal(0.0, noise_m, 3)
+        goal = np.array(prim.goal) + _in_ball(rng, goal_tolerance_m)
         dur = prim.duration_s * rng.uniform(0.85, 1.15)
         n = max(int(round(dur * rate_hz)), 4)
         s = minimum_jerk(np.arange(1, n + 1) * dt / (n * dt))

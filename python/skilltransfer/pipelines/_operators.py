@@ -29,9 +29,9 @@ import numpy as np
 
 from ..sim import ENDOSCOPE_TIP, WORKSPACE_BOX
 from ..timing import minimum_jerk
-from ._guidance_tasks import StudyTask, bezier
+from ._guidance_tasks import GOAL_TOLERANCE_M, StudyTask, bezier
 
-__all__ = ["Operator", "make_operators", "perform"]
+__all__ = ["BIAS_STD_M", "DEPTH_ERROR_RANGE_M", "Operator", "POSITION_ERROR_STD_M", "make_operators", "perform"]
 
 
 @dataclass(frozen=True)
@@ -65,15 +65,27 @@ class Operator:
     seed: int
 
 
+#: Spread of the operators' constant aiming bias, per axis [m], and range of the magnitude of
+#: their depth misjudgement along the viewing direction [m] (:func:`make_operators`).
+BIAS_STD_M = 0.0015
+DEPTH_ERROR_RANGE_M = (0.003, 0.007)
+#: Per-axis RMS of an operator's positional error about the intended path implied by those
+#: distributions: sqrt(bias variance + E[depth^2] / 3) = 3.3 mm (the depth error lies along one
+#: direction, a third of its mean square per axis on average). What the recognizer must tolerate
+#: in live movements that the demonstrations do not contain (guidance_study.build_library).
+POSITION_ERROR_STD_M = math.sqrt(BIAS_STD_M ** 2 + (DEPTH_ERROR_RANGE_M[1] ** 3 - DEPTH_ERROR_RANGE_M[0] ** 3)
+                                 / (3.0 * (DEPTH_ERROR_RANGE_M[1] - DEPTH_ERROR_RANGE_M[0])) / 3.0)
+
+
 def make_operators(n: int = 8, seed: int = 7) -> list[Operator]:
     """``n`` operators with their own tremor, bias, speed and depth error (seeded)."""
     rng = np.random.default_rng(seed)
     ops = []
     for i in range(n):
-        bias = rng.normal(0.0, 0.0015, 3)
+        bias = rng.normal(0.0, BIAS_STD_M, 3)
         ops.append(Operator(f"user{i + 1}", float(rng.uniform(0.02, 0.05)), float(rng.uniform(8.0, 11.0)),
                             float(rng.uniform(0.15, 0.35)), tuple(float(b) for b in bias),
-                            float(rng.choice([-1, 1]) * rng.uniform(0.003, 0.007)),
+                            float(rng.choice([-1, 1]) * rng.uniform(*DEPTH_ERROR_RANGE_M)),
                             float(rng.uniform(0.75, 1.25)), int(rng.integers(1 << 30))))
     return ops
 
@@ -84,7 +96,7 @@ _B_HAND = 2.0 * 0.9 * math.sqrt(_K_HAND * _MASS_KG)
 _WANDER_TAU_S = 0.4
 _FITTS_S = 0.35  # seconds per bit of visible error
 _PROBE_S = 2.0 * _FITTS_S  # seconds per bit of depth error, found without visual feedback
-_TOL_M = 0.001
+_TOL_M = GOAL_TOLERANCE_M
 
 
 def _view_dir(target: np.ndarray) -> np.ndarray:

@@ -34,7 +34,7 @@ from .._atomic import atomic_open, atomic_write_text
 from ..metrics import distance_to_polyline
 from ..recognition import TaskLibrary, TaskRecognizer, train_task
 from ._guidance_tasks import STUDY_TASKS, demonstrate
-from ._operators import make_operators, perform
+from ._operators import POSITION_ERROR_STD_M, make_operators, perform
 
 __all__ = ["METRICS", "STUDY_RUN", "aggregate_study", "build_library", "run_metrics", "run_guidance_study",
            "SEGMENTATION", "study_campaign", "study_run"]
@@ -62,8 +62,15 @@ def build_library(n_demos: int = 6, seed: int = 3, tasks: Sequence[str] = tuple(
     lib = TaskLibrary()
     for name in tasks:
         demos = [demonstrate(STUDY_TASKS[name], rng=rng) for _ in range(n_demos)]
+        # The operators aim with a bias and misjudge depth (3.3 mm per axis RMS); the expert's
+        # demonstrations end within the goal tolerance. Evaluating live movements with the CHMMs
+        # as trained rejected most of them wherever the demonstrations agree closely (the start
+        # of a primitive is the goal of the previous one): a fixed margin in nats is a tolerance
+        # of a few standard deviations of the demonstrations, not of the operator. The models
+        # evaluate live movements convolved with the operators' positional error instead.
         lib = lib.with_task(train_task(name, demos, segmenter=seg, n_points=20, radius_m=0.002,
-                                       threshold_margin=THRESHOLD_MARGIN))
+                                       threshold_margin=THRESHOLD_MARGIN,
+                                       position_noise_m=POSITION_ERROR_STD_M))
     return lib
 
 

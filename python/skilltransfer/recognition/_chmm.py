@@ -167,6 +167,22 @@ class GaussianCHMM:
                             self.means[:, idx].copy(), self.covars[:, idx][:, :, idx].copy(),
                             self.occupancy.copy())
 
+    def with_observation_noise(self, std: float, dims: int = 3) -> "GaussianCHMM":
+        """The CHMM of observations disturbed by isotropic Gaussian noise of ``std`` on the
+        first ``dims`` components: each state's covariance plus ``std**2`` on those components
+        (the convolution of every emission with the noise; ``std=0`` returns ``self``)."""
+        s = float(std)
+        if not (s >= 0.0 and math.isfinite(s)):
+            raise InvalidInputError(f"std: expected a finite value >= 0, got {std!r}")
+        if s == 0.0:
+            return self
+        if not 0 < int(dims) <= self.n_dims:
+            raise InvalidInputError(f"dims: expected 1..{self.n_dims}, got {dims!r}")
+        add = np.zeros((self.n_dims, self.n_dims))
+        add[np.arange(int(dims)), np.arange(int(dims))] = s * s
+        return GaussianCHMM(self.startprob.copy(), self.transmat.copy(), self.means.copy(),
+                            self.covars + add[None], self.occupancy.copy())
+
     # -- hmmlearn bridge ---------------------------------------------------------------------
     def to_hmmlearn(self, *, start: str = "startprob"):
         """An ``hmmlearn.hmm.GaussianHMM`` with the same parameters (full covariances)."""

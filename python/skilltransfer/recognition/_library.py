@@ -11,6 +11,7 @@ Storage: ``LIB.json`` (versioned, human-readable) + one NPZ of arrays, atomic, c
 
 from __future__ import annotations
 
+import math
 import os
 import pathlib
 from collections.abc import Mapping
@@ -63,6 +64,11 @@ class PrimitiveModel:
     weight : float
         Share of the task's training segments that this primitive explains (1/M for ordered
         tasks; the cluster share for clustered ones).
+    position_noise_m : float
+        Per-axis standard deviation [m] of the live positions' error about the demonstrated
+        movements that evaluation tolerates (0: none): the position marginals used live
+        (:attr:`position_chmm`, :attr:`observation_chmm`) and the thresholds are those of the
+        CHMM convolved with isotropic noise of this size (``GaussianCHMM.with_observation_noise``).
     """
 
     arm: str
@@ -73,13 +79,21 @@ class PrimitiveModel:
     window_threshold: float
     length_m: float
     weight: float = 1.0
+    position_noise_m: float = 0.0
     _position: list = field(default_factory=list, repr=False)
+
+    def __post_init__(self) -> None:
+        s = float(self.position_noise_m)
+        if not (s >= 0.0 and math.isfinite(s)):
+            raise InvalidInputError(f"position_noise_m: expected a finite value >= 0, got {self.position_noise_m!r}")
+        object.__setattr__(self, "position_noise_m", s)
 
     @property
     def position_chmm(self) -> GaussianCHMM:
-        """The position marginal used for live evaluation (pseudo-time integrated out)."""
+        """The position marginal used for live evaluation (pseudo-time integrated out; with
+        :attr:`position_noise_m`, convolved with that noise)."""
         if not self._position:
-            self._position.append(self.chmm.marginal((0, 1, 2)))
+            self._position.append(self.chmm.marginal((0, 1, 2)).with_observation_noise(self.position_noise_m))
         return self._position[0]
 
     @property
@@ -91,7 +105,8 @@ class PrimitiveModel:
             return self.position_chmm
         if len(self._position) < 2:
             self.position_chmm  # noqa: B018 - fills slot 0
-            self._position.append(self.chmm.marginal(tuple(range(d - 1))))
+            self._position.append(self.chmm.marginal(tuple(range(d - 1))).with_observation_noise(
+                self.position_noise_m, 3))
         return self._position[1]
 
 
@@ -197,7 +212,8 @@ class TaskLibrary:
                               "setpoint_covariances": np.asarray(p.setpoint_covariances),
                               "full_threshold": float(p.full_threshold),
                               "window_threshold": float(p.window_threshold),
-                              "length_m": float(p.length_m), "weight": float(p.weight)})
+                              "length_m": float(p.length_m), "weight": float(p.weight),
+                              "position_noise_m": float(p.position_noise_m)})
             tasks.append({"name": t.name, "n_points": int(t.n_points), "radius_m": float(t.radius_m),
                           "frame": t.frame, "structure": t.structure, "info": dict(t.info),
                           "features": list(t.features), "primitives": prims,
@@ -233,10 +249,14 @@ class TaskLibrary:
                     except InvalidInputError as exc:
                         raise TaskLibraryError(
                             f"{where}: task {t.get('name')!r} primitive {pi}: invalid CHMM ({exc})") from None
-                    prims.append(PrimitiveModel(
-                        str(p["arm"]), chmm, np.asarray(p["setpoints"], float),
-                        np.asarray(p["setpoint_covariances"], float), float(p["full_threshold"]),
-                        float(p["window_threshold"]), float(p["length_m"]), float(p.get("weight", 1.0))))
+                    try:
+                        prims.append(PrimitiveModel(
+                            str(p["arm"]), chmm, np.asarray(p["setpoints"], float),
+                            np.asarray(p["setpoint_covariances"], float), float(p["full_threshold"]),
+                            float(p["window_threshold"]), float(p["length_m"]), float(p.get("weight", 1.0)),
+                            float(p.get("position_noise_m", 0.0))))
+                    except InvalidInputError as exc:
+                        raise TaskLibraryError(f"{where}: task {t.get('name')!r} primitive {pi}: {exc}") from None
                 try:
                     layout = LayoutStats.from_arrays(t["layout"]) if t.get("layout") is not None else None
                     task = TaskModel(str(t["name"]), tuple(prims), int(t["n_points"]), float(t["radius_m"]),

@@ -160,9 +160,12 @@ def window_scores(model: GaussianCHMM, points: np.ndarray, window: int) -> float
 
 def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n_states: int,
                n_setpoints: int, window: int, radius_m: float, frame: str, weight: float,
-               threshold_margin: float, engage_fraction: float = 0.5) -> PrimitiveModel:
+               threshold_margin: float, engage_fraction: float = 0.5,
+               position_noise_m: float = 0.0) -> PrimitiveModel:
     model, info = fit_chmm(seqs, n_states)
-    pos = model.marginal((0, 1, 2))
+    # The thresholds belong to the model that evaluates live movements: with a position
+    # noise, the marginal convolved with it (PrimitiveModel.position_chmm).
+    pos = model.marginal((0, 1, 2)).with_observation_noise(position_noise_m)
     per_point = [pos.loglik(s[:, :3]) / len(s) for s in seqs]
     # Windowed scores on the live sampling: R-spaced points of each training movement.
     from ._resample import resample_equidistant
@@ -195,7 +198,7 @@ def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n
     return PrimitiveModel(arm, model, sp, spc,
                           full_threshold=float(min(per_point) - threshold_margin),
                           window_threshold=float(min(win) - win_margin),
-                          length_m=float(np.mean(lengths)), weight=weight)
+                          length_m=float(np.mean(lengths)), weight=weight, position_noise_m=position_noise_m)
 
 
 def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure: str = "ordered",
@@ -203,7 +206,7 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
                n_points: int = 20, n_setpoints: int = 50, radius_m: float = 0.002,
                window: int = 2, frame: str = "absolute", n_clusters: int = 6,
                threshold_margin: float = 1.0, seed: int = 0, features: Sequence[str] = (),
-               layout: bool = False) -> TaskModel:
+               layout: bool = False, position_noise_m: float = 0.0) -> TaskModel:
     """Encode a task from demonstrations (see the module docstring).
 
     Parameters
@@ -241,6 +244,13 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
     layout : bool
         ``clustered`` only: also store the instruments' layout statistics (:mod:`._layout`)
         when the recordings have a left/right instrument pair.
+    position_noise_m : float
+        Per-axis standard deviation [m] of how far live movements may lie from the
+        demonstrated ones -- an operator's aiming bias and misjudged depth, which the
+        demonstrations do not contain (:attr:`PrimitiveModel.position_noise_m`). Live
+        evaluation and the thresholds of eqs. (9) and (11) then use each CHMM convolved with
+        that noise; training and the GMR setpoints do not change. Default 0: the CHMMs as
+        trained.
 
     Raises
     ------
@@ -270,7 +280,7 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
             raw = [s[k].points for s in used]
             seqs = [segment_features(s[k].points, n_points, frame, s[k].extras) for s in used]
             prims.append(_primitive(arm, seqs, raw, n_states, n_setpoints, window, radius_m, frame,
-                                    1.0 / len(common), threshold_margin))
+                                    1.0 / len(common), threshold_margin, position_noise_m=position_noise_m))
         info = {"demonstrations": [n for n, sg in zip(demo_names, sigs) if sg == common],
                 "rejected": rejected, "sequence": list(common)}
         return TaskModel(name, tuple(prims), n_points, radius_m, frame, "ordered", info, features)
@@ -297,7 +307,7 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
             when = float(np.mean([items[i][0].t_start / max(items[i][1], 1e-9) for i in idx]))
             prim = _primitive(arm, [feats[i] for i in idx], [items[i][0].points for i in idx],
                               n_states, n_setpoints, window, radius_m, frame, len(idx) / total,
-                              threshold_margin)
+                              threshold_margin, position_noise_m=position_noise_m)
             prims_t.append((when, prim))
     if not prims_t:
         raise InvalidInputError("demonstrations: too few movements to form a primitive cluster")
