@@ -49,8 +49,9 @@ def test_anchor_endpoints_hits_both_ends_and_keeps_the_shape():
 
 def test_study_setpoints_start_and_end_where_the_demonstrations_do():
     # The GMR of a 3-state CHMM whose states overlap in pseudo-time ends 1.5-3.6 mm inside the
-    # demonstrated movements (peg transfer, before the anchoring); the setpoints must start and
-    # end on the demonstrations' mean first and last segment points.
+    # demonstrated movements (peg transfer, before the anchoring); the setpoints must start on
+    # the demonstrations' mean first segment point and end beyond their last, on the mean rest
+    # position (exactly: test_guidance_study.test_setpoints_end_where_the_demonstrator_came_to_rest).
     from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS, demonstrate
     from skilltransfer.pipelines.guidance_study import SEGMENTATION
     from skilltransfer.recognition import default_segmenter, train_task
@@ -66,7 +67,9 @@ def test_study_setpoints_start_and_end_where_the_demonstrations_do():
         start = np.mean([s[k].points[0] for s in segs], axis=0)
         end = np.mean([s[k].points[-1] for s in segs], axis=0)
         assert np.linalg.norm(prim.setpoints[0] - start) < 1e-4
-        assert np.linalg.norm(prim.setpoints[-1] - end) < 1e-4
+        # The run stops while the arm still decelerates: the rest lies a little further on.
+        ahead = (prim.setpoints[-1] - end) @ (end - start) / np.linalg.norm(end - start)
+        assert 2e-4 < ahead < 5e-3
         # ... and the rest of the trajectory is still the regression: within a few mm of it.
         mean, _ = gmr(prim.chmm, np.linspace(0.0, 1.0, len(prim.setpoints)))
         assert np.max(np.linalg.norm(prim.setpoints - mean, axis=1)) < 6e-3

@@ -189,3 +189,65 @@ def test_operators_off_target_by_their_bias_engage_guidance_at_the_first_attempt
         law = get_registry().create("guidance", "proportional", **DEFAULT_LAW_PARAMS["proportional"])
         run = perform(STUDY_TASKS["peg_transfer"], op, TaskRecognizer(lib, law, **SEGMENTATION))
         assert [e.primitive for e in run["events"] if e.new.value == "guidance"] == [1, 2, 3], op.name
+
+
+def test_an_arm_is_held_on_its_finished_primitive_until_it_moves_on():
+    # Peg transfer is left, left, right, right. When the right arm's first run ends (speed
+    # below the threshold while it still decelerates onto the peg), the task's next primitive is
+    # the right arm's again. Guidance must keep pulling it onto the primitive it is placing, not
+    # towards the next one's setpoints, until it has moved the minimum path length on.
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS
+    from skilltransfer.pipelines._operators import make_operators, perform
+    from skilltransfer.pipelines.guidance_study import DEFAULT_LAW_PARAMS, SEGMENTATION, build_library
+    from skilltransfer.plugins import get_registry
+    from skilltransfer.recognition import TaskRecognizer
+
+    lib = build_library(tasks=("peg_transfer",))
+    law = get_registry().create("guidance", "proportional", **DEFAULT_LAW_PARAMS["proportional"])
+    rec = TaskRecognizer(lib, law, **SEGMENTATION)
+    run = perform(STUDY_TASKS["peg_transfer"], make_operators(8, 7)[5], rec)
+    (adv,) = [e for e in run["events"] if e.new.value == "guidance" and e.primitive == 3]
+    t, x, f = run["time"], run["positions"]["right"], run["forces"]["right"]
+    sp2, sp3 = (lib["peg_transfer"].primitives[i].setpoints for i in (2, 3))
+    moved = np.linalg.norm(x - sp2[-1], axis=1) >= SEGMENTATION["min_path_length_m"]
+    after = np.flatnonzero(t > adv.t_s + 1e-9)
+    held = after[: np.argmax(moved[after])]
+    assert len(held) > 50  # the placement lasts a while (corrections, the probe, the pause)
+
+    def pull(sp, k):  # the proportional law's force towards the closest point of ``sp``
+        d = sp[np.argmin(np.linalg.norm(sp - x[k], axis=1))] - x[k]
+        g = 600.0 * d
+        return g * min(1.0, 4.0 / max(np.linalg.norm(g), 1e-12))
+
+    # Forces are computed before the tick moves the hand: compare with the previous position.
+    err_held = max(np.linalg.norm(f[k] - pull(sp2, k - 1)) for k in held)
+    err_next = max(np.linalg.norm(f[k] - pull(sp3, k - 1)) for k in held)
+    assert err_held < 1e-9 < 0.1 < err_next
+    # Once it has moved on, guidance follows the next primitive.
+    k = np.flatnonzero(moved & (t > adv.t_s))[5]
+    assert np.linalg.norm(f[k] - pull(sp3, k - 1)) < 1e-9
+
+
+def test_setpoints_end_where_the_demonstrator_came_to_rest():
+    # The velocity run ends while the arm still decelerates (1-2 mm before the goal here); the
+    # setpoints end on the mean rest position, the placement the demonstrations made.
+    from skilltransfer.pipelines._guidance_tasks import STUDY_TASKS, demonstrate
+    from skilltransfer.pipelines.guidance_study import SEGMENTATION
+    from skilltransfer.recognition import default_segmenter, movement_segments, train_task
+
+    task = STUDY_TASKS["needle_passing"]
+    rng = np.random.default_rng(1)
+    demos = [demonstrate(task, rng=rng) for _ in range(5)]
+    seg = default_segmenter(**SEGMENTATION)
+    model = train_task("np", demos, segmenter=seg, n_points=20)
+    for k, prim in enumerate(model.primitives):
+        rests, ends = [], []
+        for d in demos:
+            p = d[prim.arm].position
+            m = movement_segments(d, seg)[k]
+            # Independent: the sample the arm is held still at after the movement (the pause).
+            j = m.stop + np.flatnonzero(np.all(np.diff(p[m.stop:], axis=0) == 0, axis=1))[0]
+            rests.append(p[j])
+            ends.append(m.points[-1])
+        np.testing.assert_allclose(prim.setpoints[-1], np.mean(rests, axis=0), atol=1e-12)
+        assert np.linalg.norm(np.mean(rests, axis=0) - np.mean(ends, axis=0)) > 2e-4

@@ -241,6 +241,9 @@ class TaskRecognizer:
         #: The task's last primitive has ended; guidance still holds the arms until the next
         #: movement starts or the stream ends (see :meth:`_guided_end`).
         self.task_done = False
+        #: (arm, primitive): a primitive of this arm has ended and the task's next primitive is
+        #: the same arm's; guidance holds the arm on the finished one until it moves on.
+        self._hold_on: tuple[str, int] | None = None
         self._t = 0.0
         self._origin: dict[str, np.ndarray] = {}
         self._psum: dict[str, np.ndarray] = {}  # past_mean frame: per arm, sum and count of
@@ -376,13 +379,23 @@ class TaskRecognizer:
     def _release(self, why: str) -> None:
         self._change(RecognitionState.SEARCH, f"task {self.task!r} completed: guidance released ({why})")
         self.task_done = False
+        self._hold_on = None
 
     def _force(self, arm: str, t_s: float, x: np.ndarray) -> np.ndarray:
         if self.state is not RecognitionState.GUIDANCE or self.guidance is None:
             return np.zeros(3)
         prims = self.library[self.task].primitives
         i = self.primitive
-        if prims[i].arm != arm:
+        if self._hold_on is not None and self._hold_on[0] == arm:
+            # Held until the next movement is under way: a run that travels the minimum path
+            # length (_on_moving), or the arm that far from where the finished primitive ends
+            # (tremor can split a movement into runs each shorter than that).
+            end = self._setpoints(self.task, self._hold_on[1]).positions[-1]
+            if float(np.linalg.norm(x - end)) >= self._seg_args[1]:
+                self._hold_on = None
+            else:
+                i = self._hold_on[1]
+        if i == self.primitive and prims[i].arm != arm:
             i = self._held_primitive(self.task, i, arm)
             if i is None:
                 return np.zeros(3)
@@ -418,11 +431,14 @@ class TaskRecognizer:
         if len(new) == 0:
             return
         self._buf[arm].extend(new)
-        if self.task_done and self.state is RecognitionState.GUIDANCE and \
+        if self.state is RecognitionState.GUIDANCE and \
                 self.radius_m * (len(self._buf[arm]) - 1) >= self._seg_args[1]:
             # A new movement (above both thresholds of Section II-A, not a tremor twitch) is
-            # under way: the task is over.
-            self._release(f"next movement of the {arm} arm")
+            # under way: the task is over, or the next primitive of a held arm has begun.
+            if self.task_done:
+                self._release(f"next movement of the {arm} arm")
+            elif self._hold_on is not None and self._hold_on[0] == arm:
+                self._hold_on = None
         # Windowed evaluation (eq. 10) of the moving arm against every primitive of every task.
         wf = self._wf[arm]
         rel = self._relative
@@ -519,6 +535,14 @@ class TaskRecognizer:
         if self.task_done or p.arm != arm or self._progress < self.end_progress:
             return
         if self.primitive + 1 < len(task.primitives):
+            # The run ends where the speed falls below the threshold, before the arm has come to
+            # rest and while the operator still places it (the corrections below the threshold).
+            # If the next primitive is this arm's, pulling towards its setpoints now would pull
+            # the arm off the goal it is still placing: hold it on this primitive until its next
+            # movement is under way (as after the last primitive, and as an arm that waits for
+            # the other's primitive is held on its own last one).
+            if task.primitives[self.primitive + 1].arm == arm:
+                self._hold_on = (arm, self.primitive)
             self._change(RecognitionState.GUIDANCE, f"primitive {self.primitive} done",
                          task.name, self.primitive + 1)
             self._progress = 0.0

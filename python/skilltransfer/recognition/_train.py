@@ -102,6 +102,26 @@ def movement_segments(demo: Demonstration, segmenter=None, arms: Sequence[str] |
     return out
 
 
+def rest_position(demo: Demonstration, segments: Sequence[MovementSegment], k: int) -> np.ndarray:
+    """Where the arm of movement ``k`` came to rest after it, relative to the movement's last
+    point [m]: its sample of lowest speed between the end of the velocity run and the start of
+    its next run (or the end of the recording).
+
+    A velocity run ends where the speed falls below the segmentation threshold, while the arm
+    is still decelerating onto its goal (and the next run starts after the arm has begun to
+    move again): the placement the demonstrator made is where the arm is stillest in between.
+    An offset (not a position) so that it applies in any encoding frame.
+    """
+    m = segments[k]
+    nxt = [s.start for s in segments[k + 1:] if s.arm == m.arm]
+    pos = np.asarray(demo[m.arm].position, float)
+    tail = pos[m.stop - 1:max(nxt[0] if nxt else len(pos), m.stop)]
+    if len(tail) < 2:
+        return np.zeros(3)
+    i = int(np.argmin(np.linalg.norm(np.diff(tail, axis=0), axis=1)))
+    return tail[i] - tail[0]
+
+
 def partner_arm(arm: str, arms: Sequence[str]) -> str:
     """The ``inter`` frame's other instrument: ``arm`` with ``left`` and ``right`` swapped
     (``left`` <-> ``right``, ``master_left`` <-> ``master_right``), which must be in ``arms``.
@@ -161,7 +181,7 @@ def window_scores(model: GaussianCHMM, points: np.ndarray, window: int) -> float
 def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n_states: int,
                n_setpoints: int, window: int, radius_m: float, frame: str, weight: float,
                threshold_margin: float, engage_fraction: float = 0.5,
-               position_noise_m: float = 0.0) -> PrimitiveModel:
+               position_noise_m: float = 0.0, rest_points: list[np.ndarray] | None = None) -> PrimitiveModel:
     model, info = fit_chmm(seqs, n_states)
     # The thresholds belong to the model that evaluates live movements: with a position
     # noise, the marginal convolved with it (PrimitiveModel.position_chmm).
@@ -193,7 +213,8 @@ def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n
     ends = np.array([[p[0], p[-1]] for p in raw_points], dtype=float)
     if frame == "relative":
         ends = ends - ends[:, :1]
-    sp = anchor_endpoints(sp, t, ends[:, 0].mean(axis=0), ends[:, 1].mean(axis=0))
+    end = ends[:, 1].mean(axis=0) if rest_points is None else np.mean(rest_points, axis=0)
+    sp = anchor_endpoints(sp, t, ends[:, 0].mean(axis=0), end)
     lengths = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in raw_points]
     return PrimitiveModel(arm, model, sp, spc,
                           full_threshold=float(min(per_point) - threshold_margin),
@@ -276,11 +297,14 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
             raise InvalidInputError(
                 f"demonstrations: only {len(used)} share the movement sequence {list(common)}; need >= 2")
         prims = []
+        used_demos = [d for d, sg in zip(demonstrations, sigs) if sg == common]
         for k, arm in enumerate(common):
             raw = [s[k].points for s in used]
             seqs = [segment_features(s[k].points, n_points, frame, s[k].extras) for s in used]
+            rest = [s[k].points[-1] + rest_position(d, s, k) for d, s in zip(used_demos, used)]
             prims.append(_primitive(arm, seqs, raw, n_states, n_setpoints, window, radius_m, frame,
-                                    1.0 / len(common), threshold_margin, position_noise_m=position_noise_m))
+                                    1.0 / len(common), threshold_margin, position_noise_m=position_noise_m,
+                                    rest_points=rest))
         info = {"demonstrations": [n for n, sg in zip(demo_names, sigs) if sg == common],
                 "rejected": rejected, "sequence": list(common)}
         return TaskModel(name, tuple(prims), n_points, radius_m, frame, "ordered", info, features)
