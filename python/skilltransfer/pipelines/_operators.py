@@ -31,7 +31,8 @@ from ..sim import ENDOSCOPE_TIP, WORKSPACE_BOX
 from ..timing import minimum_jerk
 from ._guidance_tasks import GOAL_TOLERANCE_M, StudyTask, bezier
 
-__all__ = ["BIAS_STD_M", "DEPTH_ERROR_RANGE_M", "Operator", "POSITION_ERROR_STD_M", "make_operators", "perform"]
+__all__ = ["BIAS_STD_M", "DEPTH_ERROR_RANGE_M", "Operator", "POSITION_ERROR_STD_M", "make_operators",
+           "perform"]
 
 
 @dataclass(frozen=True)
@@ -73,8 +74,8 @@ DEPTH_ERROR_RANGE_M = (0.003, 0.007)
 #: distributions: sqrt(bias variance + E[depth^2] / 3) = 3.3 mm (the depth error lies along one
 #: direction, a third of its mean square per axis on average). What the recognizer must tolerate
 #: in live movements that the demonstrations do not contain (guidance_study.build_library).
-POSITION_ERROR_STD_M = math.sqrt(BIAS_STD_M ** 2 + (DEPTH_ERROR_RANGE_M[1] ** 3 - DEPTH_ERROR_RANGE_M[0] ** 3)
-                                 / (3.0 * (DEPTH_ERROR_RANGE_M[1] - DEPTH_ERROR_RANGE_M[0])) / 3.0)
+_D0, _D1 = DEPTH_ERROR_RANGE_M
+POSITION_ERROR_STD_M = math.sqrt(BIAS_STD_M ** 2 + (_D1 ** 3 - _D0 ** 3) / (3.0 * (_D1 - _D0)) / 3.0)
 
 
 def make_operators(n: int = 8, seed: int = 7) -> list[Operator]:

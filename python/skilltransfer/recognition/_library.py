@@ -85,7 +85,8 @@ class PrimitiveModel:
     def __post_init__(self) -> None:
         s = float(self.position_noise_m)
         if not (s >= 0.0 and math.isfinite(s)):
-            raise InvalidInputError(f"position_noise_m: expected a finite value >= 0, got {self.position_noise_m!r}")
+            raise InvalidInputError(
+                f"position_noise_m: expected a finite value >= 0, got {self.position_noise_m!r}")
         object.__setattr__(self, "position_noise_m", s)
 
     @property
@@ -93,7 +94,8 @@ class PrimitiveModel:
         """The position marginal used for live evaluation (pseudo-time integrated out; with
         :attr:`position_noise_m`, convolved with that noise)."""
         if not self._position:
-            self._position.append(self.chmm.marginal((0, 1, 2)).with_observation_noise(self.position_noise_m))
+            pos = self.chmm.marginal((0, 1, 2))
+            self._position.append(pos.with_observation_noise(self.position_noise_m))
         return self._position[0]
 
     @property
@@ -252,11 +254,13 @@ class TaskLibrary:
                     try:
                         prims.append(PrimitiveModel(
                             str(p["arm"]), chmm, np.asarray(p["setpoints"], float),
-                            np.asarray(p["setpoint_covariances"], float), float(p["full_threshold"]),
-                            float(p["window_threshold"]), float(p["length_m"]), float(p.get("weight", 1.0)),
+                            np.asarray(p["setpoint_covariances"], float),
+                            float(p["full_threshold"]), float(p["window_threshold"]),
+                            float(p["length_m"]), float(p.get("weight", 1.0)),
                             float(p.get("position_noise_m", 0.0))))
                     except InvalidInputError as exc:
-                        raise TaskLibraryError(f"{where}: task {t.get('name')!r} primitive {pi}: {exc}") from None
+                        raise TaskLibraryError(
+                            f"{where}: task {t.get('name')!r} primitive {pi}: {exc}") from None
                 try:
                     layout = LayoutStats.from_arrays(t["layout"]) if t.get("layout") is not None else None
                     task = TaskModel(str(t["name"]), tuple(prims), int(t["n_points"]), float(t["radius_m"]),

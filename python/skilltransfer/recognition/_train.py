@@ -181,7 +181,8 @@ def window_scores(model: GaussianCHMM, points: np.ndarray, window: int) -> float
 def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n_states: int,
                n_setpoints: int, window: int, radius_m: float, frame: str, weight: float,
                threshold_margin: float, engage_fraction: float = 0.5,
-               position_noise_m: float = 0.0, rest_points: list[np.ndarray] | None = None) -> PrimitiveModel:
+               position_noise_m: float = 0.0,
+               rest_points: list[np.ndarray] | None = None) -> PrimitiveModel:
     model, info = fit_chmm(seqs, n_states)
     # The thresholds belong to the model that evaluates live movements: with a position
     # noise, the marginal convolved with it (PrimitiveModel.position_chmm).
@@ -207,19 +208,23 @@ def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n
     t = np.linspace(0.0, 1.0, n_setpoints)
     d = model.n_dims  # extra features: the setpoints regress the position only
     sp, spc = gmr(model if d == 4 else model.marginal((0, 1, 2, d - 1)), t)
-    # The setpoints start and end where the demonstrated movements did (see anchor_endpoints):
-    # the mean first and last points of the training segments, in the encoding frame. (Not the
-    # resampled ones: resample_to_count stops up to one spacing R short of the segment's end.)
-    ends = np.array([[p[0], p[-1]] for p in raw_points], dtype=float)
+    # The setpoints start where the demonstrated movements did (see anchor_endpoints): the mean
+    # first point of the training segments, in the encoding frame (not the resampled points:
+    # resample_to_count stops up to one spacing R short of the segment's end). They end where
+    # the demonstrator came to rest (``rest_points``, ordered tasks: rest_position), else on the
+    # segments' mean last point.
+    last = [p[-1] for p in raw_points] if rest_points is None else list(rest_points)
+    ends = np.array([[p[0], q] for p, q in zip(raw_points, last)], dtype=float)
     if frame == "relative":
         ends = ends - ends[:, :1]
-    end = ends[:, 1].mean(axis=0) if rest_points is None else np.mean(rest_points, axis=0)
+    end = ends[:, 1].mean(axis=0)
     sp = anchor_endpoints(sp, t, ends[:, 0].mean(axis=0), end)
     lengths = [float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) for p in raw_points]
     return PrimitiveModel(arm, model, sp, spc,
                           full_threshold=float(min(per_point) - threshold_margin),
                           window_threshold=float(min(win) - win_margin),
-                          length_m=float(np.mean(lengths)), weight=weight, position_noise_m=position_noise_m)
+                          length_m=float(np.mean(lengths)), weight=weight,
+                          position_noise_m=position_noise_m)
 
 
 def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure: str = "ordered",
@@ -303,8 +308,8 @@ def train_task(name: str, demonstrations: Sequence[Demonstration], *, structure:
             seqs = [segment_features(s[k].points, n_points, frame, s[k].extras) for s in used]
             rest = [s[k].points[-1] + rest_position(d, s, k) for d, s in zip(used_demos, used)]
             prims.append(_primitive(arm, seqs, raw, n_states, n_setpoints, window, radius_m, frame,
-                                    1.0 / len(common), threshold_margin, position_noise_m=position_noise_m,
-                                    rest_points=rest))
+                                    1.0 / len(common), threshold_margin,
+                                    position_noise_m=position_noise_m, rest_points=rest))
         info = {"demonstrations": [n for n, sg in zip(demo_names, sigs) if sg == common],
                 "rejected": rejected, "sequence": list(common)}
         return TaskModel(name, tuple(prims), n_points, radius_m, frame, "ordered", info, features)
