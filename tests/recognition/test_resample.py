@@ -53,6 +53,36 @@ def test_resample_to_count_gives_exact_count_and_equal_spacing():
     np.testing.assert_allclose(d, d[0], rtol=1e-9)
 
 
+def test_resample_to_count_spans_the_whole_movement():
+    # The paper's fixed-count resampling encodes the whole movement: the first point is its
+    # start and the last its end (the old bisection stopped at the first spacing with the right
+    # count, leaving out up to one spacing at the end).
+    th = np.linspace(0, 2.5, 97)
+    p = np.column_stack([np.cos(th), np.sin(th), th]) * 0.02
+    for n in (5, 13, 20, 40):
+        q = resample_to_count(p, n)
+        d = np.linalg.norm(np.diff(q, axis=0), axis=1)
+        assert q.shape == (n, 3)
+        np.testing.assert_allclose(d, d[0], rtol=1e-9)
+        np.testing.assert_array_equal(q[0], p[0])
+        assert np.linalg.norm(q[-1] - p[-1]) <= 1e-4 * d[0]
+    # A straight line sampled evenly: the n points are the closed form start + k L/(n-1).
+    line = np.linspace([0.0, 0.0, 0.0], [0.03, 0.04, 0.0], 51)
+    np.testing.assert_allclose(resample_to_count(line, 11), np.linspace(line[0], line[-1], 11),
+                               atol=1e-4 * 0.005)
+
+
+def test_resample_to_count_holds_paths_that_double_back():
+    # A zig-zag whose chords are far shorter than its arcs: the initial bracket span / (4 n)
+    # gives too few points and must be lowered.
+    x = np.tile([0.0, 0.01], 100)
+    p = np.column_stack([x, np.linspace(0.0, 0.02, 200), np.zeros(200)])
+    q = resample_to_count(p, 20)
+    d = np.linalg.norm(np.diff(q, axis=0), axis=1)
+    assert q.shape == (20, 3)
+    np.testing.assert_allclose(d, d[0], rtol=1e-9)
+
+
 def test_bad_input_names_the_field():
     with pytest.raises(InvalidInputError, match="radius_m"):
         resample_equidistant(np.zeros((3, 3)), 0.0)

@@ -80,10 +80,12 @@ def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
     """Equidistant resampling with ``R`` chosen so that the result has ``n_points`` points.
 
     The paper evaluates "resampled, equidistant trajectories with a set number of datapoints"
-    so that a fixed likelihood threshold applies to every segment. The chord spacing that gives
-    exactly ``n_points`` is found by bisection on ``R`` (the count is monotone in ``R``). The
-    path's end is not appended: the last point lies up to one spacing ``R`` before it (close to
-    ``R`` for the guidance study's segments).
+    so that a fixed likelihood threshold applies to every segment. The point count is a step
+    function of the chord spacing ``R``; of the spacings that give ``n_points`` points, the
+    largest puts the last point on the path's end, so the result spans the whole movement
+    (first point on its start, last on its end). That spacing is found by bisection on ``R``
+    (the count is monotone in ``R`` except for rare back-and-forth paths, where the bisection
+    still ends on a spacing with ``n_points`` points), to an end gap of at most ``1e-4 R``.
 
     Raises
     ------
@@ -97,18 +99,31 @@ def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
     span = float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum())
     if span <= 0.0:
         raise InvalidInputError("points: the trajectory does not move (path length 0)")
+    end = p[-1]
     lo, hi = span / (4.0 * n), span / max(n - 1, 1) * 1.0000001
-    best = None
-    for _ in range(60):
+    # A path that doubles back has chords much shorter than its arcs: lower the bracket until
+    # it holds n points (a spacing below the shortest step always does).
+    while len(resample_equidistant(p, lo)) < n and lo > 1e-12 * span:
+        hi, lo = lo, 0.25 * lo
+    best, exact, exact_gap = None, None, math.inf
+    for _ in range(80):
         mid = 0.5 * (lo + hi)
         q = resample_equidistant(p, mid)
         if len(q) >= n:
-            best = q
-            lo = mid
+            best, lo = q, mid
+            if len(q) == n:
+                gap = float(np.linalg.norm(q[-1] - end))
+                if gap < exact_gap:
+                    exact, exact_gap = q, gap
+                # Stop once the n-th point sits on the end: a larger R would lose it.
+                if gap <= 1e-4 * mid:
+                    break
         else:
             hi = mid
-        if len(q) == n:
+        if hi - lo <= 1e-9 * span:
             break
+    if exact is not None:  # where the count jumps past n, the closest to the end of those seen
+        return exact.copy()
     if best is None:  # pragma: no cover - the lower bound always gives >= n points
         best = resample_equidistant(p, lo)
     return best[:n].copy()

@@ -209,8 +209,8 @@ def _primitive(arm: str, seqs: list[np.ndarray], raw_points: list[np.ndarray], n
     d = model.n_dims  # extra features: the setpoints regress the position only
     sp, spc = gmr(model if d == 4 else model.marginal((0, 1, 2, d - 1)), t)
     # The setpoints start where the demonstrated movements did (see anchor_endpoints): the mean
-    # first point of the training segments, in the encoding frame (not the resampled points:
-    # resample_to_count stops up to one spacing R short of the segment's end). They end where
+    # first point of the training segments, in the encoding frame (the raw samples, not the
+    # resampled points, which miss the end where a wiggly path's count jumps). They end where
     # the demonstrator came to rest (``rest_points``, ordered tasks: rest_position), else on the
     # segments' mean last point.
     last = [p[-1] for p in raw_points] if rest_points is None else list(rest_points)
