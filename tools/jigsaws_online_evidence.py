@@ -64,30 +64,41 @@ def training_sets(surgeons: list[str]) -> list[tuple[str, ...]]:
     return outer + inner
 
 
-def cache_scores(demos: dict) -> dict:
+def _score_training_set(demos: dict, tr: tuple[str, ...]) -> dict:
+    rec = _train(demos, list(tr), {})
+    lib = rec.library_
+    frame = next(iter(lib)).frame
+    res = {}
+    for (task, s, name), d in demos.items():
+        arms = [a for a in d.arm_names if any(a in t.arms for t in lib)]
+        t0 = float(d[arms[0]].time[0])
+        mv = []
+        for m in movement_segments(d, rec._segmenter(), arms, frame=frame):
+            sc, resampled = {}, {}
+            for t in lib:
+                if t.n_points not in resampled:  # the same points for every task
+                    resampled[t.n_points] = resample_to_count(m.points, t.n_points)
+                q = resampled[t.n_points]
+                sc[t.name] = [(i, p.position_chmm.loglik(q) / len(q), p.weight)
+                              for i, p in enumerate(t.primitives) if p.arm == m.arm]
+            mv.append((m.arm, float(m.t_start) - t0, float(m.t_end) - t0, sc))
+        res[name] = {"task": task, "surgeon": s, "duration": float(d.duration), "movements": mv}
+    return res
+
+
+def cache_scores(demos: dict, workers: int = 1) -> dict:
     """{training set: {trial: {task, surgeon, duration, movements: [(arm, t_start, t_end,
-    {task: [(primitive, loglik per point, weight), ...]})]}}}."""
+    {task: [(primitive, loglik per point, weight), ...]})]}}}; ``workers`` processes."""
+    from concurrent.futures import ProcessPoolExecutor
+
     surgeons = sorted({s for _, s, _ in demos})
+    sets = training_sets(surgeons)
     out = {}
-    for tr in training_sets(surgeons):
-        rec = _train(demos, list(tr), {})
-        lib = rec.library_
-        frame = next(iter(lib)).frame
-        res = {}
-        for (task, s, name), d in demos.items():
-            arms = [a for a in d.arm_names if any(a in t.arms for t in lib)]
-            t0 = float(d[arms[0]].time[0])
-            mv = []
-            for m in movement_segments(d, rec._segmenter(), arms, frame=frame):
-                sc = {}
-                for t in lib:
-                    q = resample_to_count(m.points, t.n_points)
-                    sc[t.name] = [(i, p.position_chmm.loglik(q) / len(q), p.weight)
-                                  for i, p in enumerate(t.primitives) if p.arm == m.arm]
-                mv.append((m.arm, float(m.t_start) - t0, float(m.t_end) - t0, sc))
-            res[name] = {"task": task, "surgeon": s, "duration": float(d.duration), "movements": mv}
-        out["".join(tr)] = res
-        print(f"  scored under training set {''.join(tr)}", flush=True)
+    with ProcessPoolExecutor(max_workers=max(1, workers)) as pool:
+        futures = {pool.submit(_score_training_set, demos, tr): tr for tr in sets}
+        for fut, tr in futures.items():
+            out["".join(tr)] = fut.result()
+            print(f"  scored under training set {''.join(tr)}", flush=True)
     return out
 
 
@@ -278,13 +289,14 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("data", type=pathlib.Path, help="unpacked JIGSAWS folder (Knot_Tying/, ...)")
     ap.add_argument("--cache", type=pathlib.Path, default=pathlib.Path("jigsaws_scores.json"))
+    ap.add_argument("--workers", type=int, default=1, help="processes for the 15 trainings")
     args = ap.parse_args()
     demos = _load(str(args.data))
     if args.cache.is_file():
         cache = json.loads(args.cache.read_text())
     else:
         print("scoring every trial under the 15 trainings (about 11 min of CPU)", flush=True)
-        cache = cache_scores(demos)
+        cache = cache_scores(demos, args.workers)
         args.cache.write_text(json.dumps(cache))
     rows = [("baseline", evidence_baseline, [None])]
     rows += [(f"time_prior h={h:g} s", evidence_time_prior, [h]) for h in (3.0, 5.0, 10.0, 20.0)]
