@@ -80,19 +80,44 @@ def twin_layouts():
     return demos, recs
 
 
+def _with_weights(rec, layout_weight: float, full_layout_weight: float):
+    """The same library and decision parameters with other layout weights."""
+    return get("recognizers", "chmm")(library=rec.library_, structure="clustered", n_clusters=2,
+                                      threshold_margin=5.0, evidence_margin=1.0,
+                                      layout_weight=layout_weight,
+                                      full_layout_weight=full_layout_weight, **SEGMENTATION)
+
+
 def test_layout_tells_apart_what_the_chmms_cannot(twin_layouts):
     demos, recs = twin_layouts
     assert all(t.layout is not None and t.layout.arms == ("left", "right") for t in recs[2.0].library_)
+    full = _with_weights(recs[2.0], 2.0, 2.0)
     for name in demos:
         held = demos[name][7]
         other = next(k for k in demos if k != name)
         chmm = recs[0.0].classify(held).loglik
-        both = recs[2.0].classify(held).loglik
+        both = full.classify(held).loglik
         gap_chmm = chmm[name] - chmm[other]
         gap_both = both[name] - both[other]
         # the layout's log-posterior of the right task is ~0, the other's very negative
-        assert gap_both - gap_chmm > 20.0 and recs[2.0].classify(held).task == name
+        assert gap_both - gap_chmm > 20.0 and full.classify(held).task == name
         assert abs(gap_chmm) < 1e-6  # translation-invariant frame: the CHMMs cannot tell
+        # by default a whole recording is scored by the CHMMs alone, whatever the online weight
+        assert recs[2.0].classify(held).loglik == chmm
+
+
+def test_full_layout_weight_adds_the_final_layout_posterior(twin_layouts):
+    demos, recs = twin_layouts
+    held = demos["apart"][7]
+    chmm = recs[0.0].classify(held).loglik
+    t_end = recs[0.0].movement_evidence(held)[-1][0]
+    lp = layout_log_posterior({t.name: t.layout for t in recs[0.0].library_},
+                              layout_feature(held, ("left", "right"), t_end))
+    got = _with_weights(recs[0.0], 0.0, 0.5).classify(held).loglik
+    for k in chmm:
+        assert got[k] == pytest.approx(chmm[k] + 0.5 * lp[k], abs=1e-9)
+    with pytest.raises(InvalidInputError, match="full_layout_weight"):
+        _with_weights(recs[0.0], 0.0, -1.0)
 
 
 def test_online_identification_uses_the_layout_as_offline(twin_layouts):
@@ -101,7 +126,7 @@ def test_online_identification_uses_the_layout_as_offline(twin_layouts):
     for name in demos:
         held = demos[name][7]
         res = rec.classify_online(held)
-        assert res.identified_task == name and res.task == name
+        assert res.identified_task == name  # the whole recording's task is the CHMMs' (a tie here)
         # offline per-movement evidence: sum of increments = CHMM sum + w * current layout log-posterior
         ev = rec.movement_evidence(held)
         chmm = recs[0.0].movement_evidence(held)
@@ -141,15 +166,19 @@ def test_layout_is_stored_with_the_library(twin_layouts, tmp_path):
 
 
 def test_layout_increments_are_not_clipped_and_sum_to_the_current_posterior():
-    ev = [(1.0, {"a": 0.0, "b": -30.0}), (2.0, {"a": -30.0, "b": 0.0})]
+    ev = [(1.0, {"a": 0.0, "b": -30.0}), (2.0, {"a": -4.0, "b": 0.0})]
     lp = [{"a": math.log(0.5), "b": math.log(0.5)}, {"a": math.log(0.01), "b": math.log(0.99)}]
     ext = with_layout(ev, lp, 2.0)
     assert ext[1][2]["a"] == pytest.approx(2.0 * (math.log(0.01) - math.log(0.5)))
-    full, ident, t = decide(ext, 5.0, 1.0)  # CHMM parts clipped at 5, the layout's not
-    total_a = 0.0 - 5.0 + 2.0 * math.log(0.01)
-    total_b = -5.0 + 0.0 + 2.0 * math.log(0.99)
-    assert full == ("a" if total_a > total_b else "b") == "b"
+    # CHMM parts clipped at 5, the layout's not; the whole trial by default: the CHMMs alone
+    full, ident, t = decide(ext, 5.0, 1.0)
+    assert full == "a"  # a: 0 - 4 = -4, b: -5 + 0 = -5
     assert ident == "a" and t == 1.0  # 'a' led by 5 after the first movement
+    # with the layout in the whole trial's evidence too (full weight 2)
+    full2, ident2, _ = decide(with_layout(ev, lp, 2.0, 2.0), 5.0, 1.0)
+    total_a = 0.0 - 4.0 + 2.0 * math.log(0.01)
+    total_b = -5.0 + 0.0 + 2.0 * math.log(0.99)
+    assert full2 == ("a" if total_a > total_b else "b") == "b" and ident2 == "a"
     assert with_layout(ev, [], 2.0) == ev and with_layout(ev, lp, 0.0) == ev
 
 
@@ -165,11 +194,13 @@ def test_cli_classify_layout_weight(twin_layouts, tmp_path, capsys):
     save_demonstration(demos["apart"][7], f)
     capsys.readouterr()
     out = {}
-    for w in ("0", "2"):
-        assert main(["recognize", "classify", str(tmp_path / "lib"), str(f), "--json", "--layout-weight", w]) == 0
-        out[w] = json.loads(capsys.readouterr().out)
-    assert out["2"]["task"] == "apart"
-    # without the layout the two tasks' CHMMs are the same: a tie
-    assert out["0"]["loglik"]["apart"] == pytest.approx(out["0"]["loglik"]["close"], abs=1e-6)
-    assert main(["recognize", "classify", str(tmp_path / "lib"), str(f), "--layout-weight", "-1"]) == 2
-    assert "layout_weight" in capsys.readouterr().err
+    for flag, w in (("--layout-weight", "0"), ("--layout-weight", "2"), ("--full-layout-weight", "2")):
+        assert main(["recognize", "classify", str(tmp_path / "lib"), str(f), "--json", flag, w]) == 0
+        out[flag, w] = json.loads(capsys.readouterr().out)
+    assert out["--full-layout-weight", "2"]["task"] == "apart"
+    # without the layout in the whole recording's evidence the two tasks' CHMMs are the same: a tie
+    for key in (("--layout-weight", "0"), ("--layout-weight", "2")):
+        assert out[key]["loglik"]["apart"] == pytest.approx(out[key]["loglik"]["close"], abs=1e-6)
+    for flag in ("--layout-weight", "--full-layout-weight"):
+        assert main(["recognize", "classify", str(tmp_path / "lib"), str(f), flag, "-1"]) == 2
+        assert flag[2:].replace("-", "_") in capsys.readouterr().err

@@ -37,7 +37,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     c.add_argument("--online", action="store_true", help="replay through the windowed state machine")
     c.add_argument("--recognizer", default="chmm")
     c.add_argument("--layout-weight", type=float, default=None,
-                   help="weight of the instruments' layout in the evidence (default: the recognizer's, 2; 0: off)")
+                   help="weight of the instruments' layout in the online evidence (default: the recognizer's, 2; 0: off)")
+    c.add_argument("--full-layout-weight", type=float, default=None,
+                   help="weight of the layout in the whole recording's evidence, task and loglik "
+                        "(default: the recognizer's, 0: the CHMMs alone)")
     c.set_defaults(func=classify)
     lo = sp.add_parser("loso", help="leave-one-surgeon-out evaluation on JIGSAWS kinematics (a campaign)")
     lo.add_argument("data", type=pathlib.Path, help="unpacked JIGSAWS folder, or one with the *.tar.xz archives")
@@ -52,6 +55,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="extra chmm observations (default: the recognizer's, none)")
     lo.add_argument("--layout-weight", type=float, default=None,
                     help="fix the layout evidence's weight (default: chosen on the inner folds)")
+    lo.add_argument("--full-layout-weight", type=float, default=None,
+                    help="the layout's weight in whole-trial decisions (default: the recognizer's, 0)")
     lo.add_argument("--executor", choices=("local", "ray"), default="local")
     lo.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     lo.add_argument("--workers", type=int, default=None, help="processes / Ray CPUs (default: all cores)")
@@ -88,6 +93,8 @@ def classify(args: argparse.Namespace) -> int:
     from ..io import load_demonstration
 
     kw = {} if args.layout_weight is None else {"layout_weight": args.layout_weight}
+    if args.full_layout_weight is not None:
+        kw["full_layout_weight"] = args.full_layout_weight
     rec = _recognizer_cls(args.recognizer).load(args.library, **kw)
     demo = load_demonstration(args.demo)
     res = rec.classify_online(demo) if args.online else rec.classify(demo)
@@ -110,6 +117,8 @@ def loso(args: argparse.Namespace) -> int:
         params["features"] = list(args.features)
     if args.layout_weight is not None:
         params["layout_weight"] = args.layout_weight
+    if args.full_layout_weight is not None:
+        params["full_layout_weight"] = args.full_layout_weight
     rep = run_loso(args.data, args.out, params=params or None, surgeons=args.surgeons, online=not args.offline,
                    nested=not args.no_nested, executor=ex)
     keys = ("n_trials", "full_correct", "full_accuracy", "online_correct", "online_first_third",

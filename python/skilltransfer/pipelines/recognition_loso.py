@@ -123,15 +123,20 @@ def layout_evidence(rec, demo, t_ends: Sequence[float]) -> list[dict[str, float]
 
 
 def with_layout(evidence: Sequence[tuple[float, Mapping[str, float]]], layout: Sequence[Mapping[str, float]],
-                weight: float) -> list[tuple]:
+                weight: float, full_weight: float = 0.0) -> list[tuple]:
     """``evidence`` entries extended by the weighted change of the layout log-posterior since the
-    previous movement (an unclipped third element, see :func:`decide`): the running sum then
-    holds the CHMM evidence plus ``weight`` x the layout's current log-posterior."""
-    if not layout or weight == 0.0:
+    previous movement: an unclipped third element at ``weight`` (online, see :func:`decide`),
+    and a fourth at ``full_weight`` (the whole trial) when that is not 0. The running sums then
+    hold the CHMM evidence plus the weight x the layout's current log-posterior."""
+    if not layout or (weight == 0.0 and full_weight == 0.0):
         return list(evidence)
     out, prev = [], dict.fromkeys(layout[0], 0.0)
     for (t, sc), lp in zip(evidence, layout):
-        out.append((t, sc, {k: weight * (lp[k] - prev[k]) for k in lp}))
+        inc = {k: weight * (lp[k] - prev[k]) for k in lp}
+        if full_weight:
+            out.append((t, sc, inc, {k: full_weight * (lp[k] - prev[k]) for k in lp}))
+        else:
+            out.append((t, sc, inc))
         prev = lp
     return out
 
@@ -145,30 +150,45 @@ def _increment(entry, clip: float | None) -> dict[str, float]:
     return e
 
 
+def _full_increment(entry, clip: float | None) -> dict[str, float]:
+    """What a movement adds to the whole trial's evidence: the clipped CHMM score, plus the
+    entry's fourth element (the layout at the full-trial weight) if it has one."""
+    from ..recognition import clipped_evidence
+
+    e = clipped_evidence(entry[1], clip)
+    if len(entry) > 3:
+        e = {k: e[k] + entry[3][k] for k in e}
+    return e
+
+
 def decide(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | None,
            margin: float) -> tuple[str | None, str | None, float | None]:
     """Full-trial decision and online identification from per-movement scores.
 
     Returns ``(task of the whole trial, identified task, identification time [s])`` under the
     recognizer's rule: each movement adds, per task, its score relative to the best task of
-    that movement, bounded below by ``-clip`` (``clip=None``: the raw score), plus the entry's
-    unclipped third element if it has one (:func:`with_layout`); a task is identified once its
-    sum leads every other by ``margin``.
+    that movement, bounded below by ``-clip`` (``clip=None``: the raw score); online it adds
+    the entry's unclipped third element if it has one (the layout at the online weight,
+    :func:`with_layout`), for the whole trial its fourth (the layout at the full-trial weight);
+    a task is identified once its online sum leads every other by ``margin``.
     """
     if not evidence:
         return None, None, None
     names = list(evidence[0][1])
     total = dict.fromkeys(names, 0.0)
+    full = dict.fromkeys(names, 0.0)
     ident: tuple[str | None, float | None] = (None, None)
     for entry in evidence:
         t = entry[0]
         for k, v in _increment(entry, clip).items():
             total[k] += v
+        for k, v in _full_increment(entry, clip).items():
+            full[k] += v
         ranked = sorted(total.values(), reverse=True)
         lead = ranked[0] - (ranked[1] if len(ranked) > 1 else -math.inf)
         if ident[0] is None and lead >= margin:
             ident = (max(total, key=total.get), t)
-    return max(total, key=total.get), ident[0], ident[1]
+    return max(full, key=full.get), ident[0], ident[1]
 
 
 def leader_at(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | None,
@@ -262,9 +282,10 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
                     ev = segment_evidence(rec, d)
                     inner.append((t, float(d.duration), ev, layout_evidence(rec, d, [e[0] for e in ev])))
         weights = LAYOUT_GRID if params.get("select_layout", True) else (float(rparams.get("layout_weight", 0.0)),)
+        w_full = float(rparams.get("full_layout_weight", 0.0))  # the recognizer's (default 0)
         best = None
         for w in weights:  # the layout weight first, then clip and margin for it
-            s_w = select_decision([(t, dur, with_layout(ev, lp, w)) for t, dur, ev, lp in inner])
+            s_w = select_decision([(t, dur, with_layout(ev, lp, w, w_full)) for t, dur, ev, lp in inner])
             key = (s_w["inner_online_first_third"], s_w["inner_full_correct"])
             if best is None or key > best[0]:
                 best = (key, w, s_w)
@@ -282,7 +303,8 @@ def run_fold(params: Mapping[str, Any], seed: int) -> dict[str, Any]:
                "correct": res.task == task, "duration_s": float(d.duration)}
         if online:  # the ceiling of any decision rule on this evidence (see leader_at)
             ev = segment_evidence(rec, d)
-            ev = with_layout(ev, layout_evidence(rec, d, [e[0] for e in ev]), rec.layout_weight)
+            ev = with_layout(ev, layout_evidence(rec, d, [e[0] for e in ev]), rec.layout_weight,
+                             rec.full_layout_weight)
             row["leader_at_third"] = leader_at(ev, rec.evidence_clip, float(d.duration) / 3)
         if online:
             row.update(identified_task=res.identified_task, identified_at_s=res.identified_at_s,

@@ -74,12 +74,22 @@ class ChmmRecognizer(Recognizer):
     layout_weight : float
         Clustered tasks of two-instrument recordings: weight of the instruments' layout
         (:mod:`skilltransfer.recognition._layout`: a linear discriminant of the running mean
-        and spread of the left-minus-right tool vector) in the evidence, added to the CHMM
+        and spread of the left-minus-right tool vector) in the online evidence (the task
+        identified while a recording is replayed, :meth:`classify_online`), added to the CHMM
         sum as ``layout_weight`` x its log-posterior over the samples so far; 0 turns it off.
         The default, 2, is what the nested selection chose in four of five folds (0.5 in the
         fifth; candidates 0-5): JIGSAWS leave one surgeon out, online identification within the
         first third 38/44 against 29/44 without it, full trials 43/44 both (``docs/guidance.md``).
         Not in the paper.
+    full_layout_weight : float
+        The layout's weight in the evidence of a *whole* recording (:meth:`classify`, and so the
+        ``task`` and ``loglik`` of ``recognize classify``): CHMM sum plus this times the layout's
+        log-posterior at the last movement's end. The default, 0, classifies whole recordings by
+        the CHMMs alone (the paper's eqs. 8-9): the layout is a cue for a trial's first seconds
+        that depends on the surgeon's way of holding the instruments as much as on the task, and
+        over a whole trial it only ever cost trials (JIGSAWS, nested: 43/44 without it, 42/44
+        with weight 2; the inner folds chose 0 in four of five folds). Tasks that differ only in
+        their layout need a positive value.
     """
 
     name = "chmm"
@@ -90,7 +100,8 @@ class ChmmRecognizer(Recognizer):
                  evidence_margin: float = 1.0, evidence_clip: float | None = None,
                  threshold_margin: float = 10.0,
                  arms: Sequence[str] | None = None, features: Sequence[str] = (),
-                 layout_weight: float = 2.0, library: TaskLibrary | None = None) -> None:
+                 layout_weight: float = 2.0, full_layout_weight: float = 0.0,
+                 library: TaskLibrary | None = None) -> None:
         if structure not in ("auto", "ordered", "clustered"):
             raise InvalidInputError(f"structure: expected auto, ordered or clustered, got {structure!r}")
         self.structure = structure
@@ -109,6 +120,10 @@ class ChmmRecognizer(Recognizer):
         self.layout_weight = float(layout_weight)
         if not (self.layout_weight >= 0.0 and math.isfinite(self.layout_weight)):
             raise InvalidInputError(f"layout_weight: expected a finite value >= 0, got {layout_weight!r}")
+        self.full_layout_weight = float(full_layout_weight)
+        if not (self.full_layout_weight >= 0.0 and math.isfinite(self.full_layout_weight)):
+            raise InvalidInputError(
+                f"full_layout_weight: expected a finite value >= 0, got {full_layout_weight!r}")
         self.library_ = library if library is not None else TaskLibrary()
 
     @property
@@ -142,25 +157,27 @@ class ChmmRecognizer(Recognizer):
         total = {name: 0.0 for name in self.library_.names}
         arms = self.arms or [a for a in demonstration.arm_names
                              if any(a in t.arms for t in self.library_)]
-        for _, ev in self.movement_evidence(demonstration, arms):
+        for _, ev in self.movement_evidence(demonstration, arms, layout_weight=self.full_layout_weight):
             for name in total:
                 total[name] += ev[name]
         best = max(total, key=total.get)
         return Classification(best, total)
 
-    def movement_evidence(self, demonstration: Demonstration, arms: Sequence[str] | None = None
-                          ) -> list[tuple[float, dict[str, float]]]:
+    def movement_evidence(self, demonstration: Demonstration, arms: Sequence[str] | None = None,
+                          layout_weight: float | None = None) -> list[tuple[float, dict[str, float]]]:
         """Per finished movement, in time order: (end time into the recording [s], the evidence
-        it adds per task), as :meth:`classify` sums it and :meth:`classify_online` accumulates it:
-        the (clipped) CHMM score, plus the change of the weighted layout log-posterior since the
-        previous movement (so that the running sum holds the layout's current log-posterior)."""
+        it adds per task), as :meth:`classify_online` accumulates it: the (clipped) CHMM score,
+        plus the change of the weighted layout log-posterior since the previous movement (so
+        that the running sum holds the layout's current log-posterior). ``layout_weight``:
+        default the recognizer's; :meth:`classify` sums it with ``full_layout_weight``."""
         self._check()
+        w = self.layout_weight if layout_weight is None else float(layout_weight)
         arms = list(arms) if arms is not None else (self.arms or [
             a for a in demonstration.arm_names if any(a in t.arms for t in self.library_)])
         names = self.library_.names
         frame = next(iter(self.library_)).frame
         feats = self._features(demonstration, arms)
-        lay = library_layout(self.library_) if self.layout_weight > 0 else None
+        lay = library_layout(self.library_) if w > 0 else None
         if lay is not None and not all(a in demonstration.arm_names for a in lay[1]):
             lay = None
         stats, pair = lay if lay is not None else ({}, None)
@@ -174,7 +191,7 @@ class ChmmRecognizer(Recognizer):
                                   self.evidence_clip)
             if pair is not None:
                 lp = layout_log_posterior(stats, layout_feature(demonstration, pair, float(m.t_end) - t0))
-                ev = {k: ev[k] + self.layout_weight * (lp[k] - prev[k]) for k in names}
+                ev = {k: ev[k] + w * (lp[k] - prev[k]) for k in names}
                 prev = lp
             out.append((float(m.t_end) - t0, ev))
         return out
