@@ -25,15 +25,6 @@ from ..validation import check_points, check_positive
 __all__ = ["resample_equidistant", "resample_to_count", "OnlineResampler"]
 
 
-def _exit_parameter(c: np.ndarray, a: np.ndarray, b: np.ndarray, r2: float) -> float:
-    """Largest s in [0, 1] with |a + s (b - a) - c| = R, or -1 if the segment does not leave the
-    sphere (ray-sphere intersection: s^2 |d|^2 + 2 s d.(a - c) + |a - c|^2 - R^2 = 0).
-
-    The formula lives once, in :func:`_exit_parameter_f`; both paths evaluate it in IEEE double,
-    so offline and online resampling agree bit for bit."""
-    return _exit_parameter_f(c[0], c[1], c[2], a[0], a[1], a[2], b[0], b[1], b[2], r2)
-
-
 def resample_equidistant(points: np.ndarray, radius_m: float, *, include_first: bool = True
                          ) -> np.ndarray:
     """Points spaced ``radius_m`` apart (Euclidean) along ``points`` (Algorithm 1, offline).
@@ -60,19 +51,27 @@ def resample_equidistant(points: np.ndarray, radius_m: float, *, include_first: 
     """
     p = check_points(points, "points", dim=3)
     r = check_positive(radius_m, "radius_m")
-    r2 = r * r
-    centre = p[0].copy()
-    out = [centre.copy()] if include_first else []
-    for t in range(1, len(p)):
-        a = p[t - 1]
-        b = p[t]
+    return _walk(p.tolist(), r * r, include_first)
+
+
+def _walk(pts: list, r2: float, include_first: bool = True) -> np.ndarray:
+    """The sphere walk of :func:`resample_equidistant` on a list of [x, y, z] floats.
+
+    Plain floats, not numpy rows: the same IEEE operations as :class:`OnlineResampler` (so the
+    two agree bit for bit) at a fraction of the cost of numpy scalars, which matters because
+    :func:`resample_to_count` walks each movement a few dozen times."""
+    c0, c1, c2 = pts[0]
+    out = [(c0, c1, c2)] if include_first else []
+    a0, a1, a2 = c0, c1, c2
+    for b0, b1, b2 in pts[1:]:
         while True:
-            s = _exit_parameter(centre, a, b, r2)
+            s = _exit_parameter_f(c0, c1, c2, a0, a1, a2, b0, b1, b2, r2)
             if s < 0.0:
                 break
-            centre = a + s * (b - a)
-            out.append(centre.copy())
-            a = centre  # continue on the rest of this segment
+            c0, c1, c2 = a0 + s * (b0 - a0), a1 + s * (b1 - a1), a2 + s * (b2 - a2)
+            out.append((c0, c1, c2))
+            a0, a1, a2 = c0, c1, c2  # continue on the rest of this segment
+        a0, a1, a2 = b0, b1, b2
     return np.asarray(out, dtype=float).reshape(-1, 3)
 
 
@@ -100,15 +99,16 @@ def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
     if span <= 0.0:
         raise InvalidInputError("points: the trajectory does not move (path length 0)")
     end = p[-1]
+    pts = p.tolist()  # checked once; each bisection step walks the floats (_walk)
     lo, hi = span / (4.0 * n), span / max(n - 1, 1) * 1.0000001
     # A path that doubles back has chords much shorter than its arcs: lower the bracket until
     # it holds n points (a spacing below the shortest step always does).
-    while len(resample_equidistant(p, lo)) < n and lo > 1e-12 * span:
+    while len(_walk(pts, lo * lo)) < n and lo > 1e-12 * span:
         hi, lo = lo, 0.25 * lo
     best, exact, exact_gap = None, None, math.inf
     for _ in range(80):
         mid = 0.5 * (lo + hi)
-        q = resample_equidistant(p, mid)
+        q = _walk(pts, mid * mid)
         if len(q) >= n:
             best, lo = q, mid
             if len(q) == n:
@@ -125,13 +125,17 @@ def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
     if exact is not None:  # where the count jumps past n, the closest to the end of those seen
         return exact.copy()
     if best is None:  # pragma: no cover - the lower bound always gives >= n points
-        best = resample_equidistant(p, lo)
+        best = _walk(pts, lo * lo)
     return best[:n].copy()
 
 
 def _exit_parameter_f(c0: float, c1: float, c2: float, a0: float, a1: float, a2: float,
                       b0: float, b1: float, b2: float, r2: float) -> float:
-    """:func:`_exit_parameter` on plain floats (the live loop avoids numpy scalar overhead)."""
+    """Largest s in [0, 1] with |a + s (b - a) - c| = R, or -1 if the segment does not leave the
+    sphere (ray-sphere intersection: s^2 |d|^2 + 2 s d.(a - c) + |a - c|^2 - R^2 = 0).
+
+    On plain floats: both the offline walk and :class:`OnlineResampler` evaluate it in IEEE
+    double, so offline and online resampling agree bit for bit."""
     d0, d1, d2 = b0 - a0, b1 - a1, b2 - a2
     f0, f1, f2 = a0 - c0, a1 - c1, a2 - c2
     qa = d0 * d0 + d1 * d1 + d2 * d2
