@@ -100,7 +100,8 @@ def test_layout_tells_apart_what_the_chmms_cannot(twin_layouts):
         gap_chmm = chmm[name] - chmm[other]
         gap_both = both[name] - both[other]
         # the layout's log-posterior of the right task is ~0, the other's very negative
-        assert gap_both - gap_chmm > 20.0 and full.classify(held).task == name
+        assert gap_both - gap_chmm > 20.0
+        assert full.classify(held).task == name
         assert abs(gap_chmm) < 1e-6  # translation-invariant frame: the CHMMs cannot tell
         # by default a whole recording is scored by the CHMMs alone, whatever the online weight
         assert recs[2.0].classify(held).loglik == chmm
@@ -173,13 +174,16 @@ def test_layout_increments_are_not_clipped_and_sum_to_the_current_posterior():
     # CHMM parts clipped at 5, the layout's not; the whole trial by default: the CHMMs alone
     full, ident, t = decide(ext, 5.0, 1.0)
     assert full == "a"  # a: 0 - 4 = -4, b: -5 + 0 = -5
-    assert ident == "a" and t == 1.0  # 'a' led by 5 after the first movement
+    assert ident == "a"
+    assert t == 1.0  # 'a' led by 5 after the first movement
     # with the layout in the whole trial's evidence too (full weight 2)
     full2, ident2, _ = decide(with_layout(ev, lp, 2.0, 2.0), 5.0, 1.0)
     total_a = 0.0 - 4.0 + 2.0 * math.log(0.01)
     total_b = -5.0 + 0.0 + 2.0 * math.log(0.99)
-    assert full2 == ("a" if total_a > total_b else "b") == "b" and ident2 == "a"
-    assert with_layout(ev, [], 2.0) == ev and with_layout(ev, lp, 0.0) == ev
+    assert full2 == ("a" if total_a > total_b else "b") == "b"
+    assert ident2 == "a"
+    assert with_layout(ev, [], 2.0) == ev
+    assert with_layout(ev, lp, 0.0) == ev
 
 
 def test_cli_classify_layout_weight(twin_layouts, tmp_path, capsys):

@@ -141,23 +141,15 @@ def with_layout(evidence: Sequence[tuple[float, Mapping[str, float]]], layout: S
     return out
 
 
-def _increment(entry, clip: float | None) -> dict[str, float]:
+def _increment(entry, clip: float | None, part: int = 2) -> dict[str, float]:
+    """What a movement adds: its clipped CHMM score plus the entry's layout element ``part``
+    if it has one (2: at the online weight, 3: at the whole-trial weight; :func:`with_layout`).
+    The layout's part is not a movement's: it is not clipped."""
     from ..recognition import clipped_evidence
 
     e = clipped_evidence(entry[1], clip)
-    if len(entry) > 2:  # the layout's part is not a movement's: it is not clipped
-        e = {k: e[k] + entry[2][k] for k in e}
-    return e
-
-
-def _full_increment(entry, clip: float | None) -> dict[str, float]:
-    """What a movement adds to the whole trial's evidence: the clipped CHMM score, plus the
-    entry's fourth element (the layout at the full-trial weight) if it has one."""
-    from ..recognition import clipped_evidence
-
-    e = clipped_evidence(entry[1], clip)
-    if len(entry) > 3:
-        e = {k: e[k] + entry[3][k] for k in e}
+    if len(entry) > part:
+        e = {k: e[k] + entry[part][k] for k in e}
     return e
 
 
@@ -182,7 +174,7 @@ def decide(evidence: Sequence[tuple[float, Mapping[str, float]]], clip: float | 
         t = entry[0]
         for k, v in _increment(entry, clip).items():
             total[k] += v
-        for k, v in _full_increment(entry, clip).items():
+        for k, v in _increment(entry, clip, 3).items():
             full[k] += v
         ranked = sorted(total.values(), reverse=True)
         lead = ranked[0] - (ranked[1] if len(ranked) > 1 else -math.inf)

@@ -82,9 +82,11 @@ def resample_to_count(points: np.ndarray, n_points: int) -> np.ndarray:
     so that a fixed likelihood threshold applies to every segment. The point count is a step
     function of the chord spacing ``R``; of the spacings that give ``n_points`` points, the
     largest puts the last point on the path's end, so the result spans the whole movement
-    (first point on its start, last on its end). That spacing is found by bisection on ``R``
-    (the count is monotone in ``R`` except for rare back-and-forth paths, where the bisection
-    still ends on a spacing with ``n_points`` points), to an end gap of at most ``1e-4 R``.
+    (first point on its start, last on its end). That spacing is found by bisection on ``R``,
+    to an end gap of at most ``1e-4 R``. On wiggly paths the count is not monotone in ``R``
+    and can jump past ``n_points`` (35 of 229 JIGSAWS movements measured): there the result is,
+    of the spacings tried that give ``n_points`` points, the one whose last point is closest to
+    the end.
 
     Raises
     ------
