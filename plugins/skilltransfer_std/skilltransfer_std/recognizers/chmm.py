@@ -79,8 +79,8 @@ class ChmmRecognizer(Recognizer):
         sum as ``layout_weight`` x its log-posterior over the samples so far; 0 turns it off.
         The default, 2, is what the nested selection chose in four of five folds (0.5 in the
         fifth; candidates 0-5): JIGSAWS leave one surgeon out, online identification within the
-        first third 38/44 against 29/44 without it, full trials 43/44 both (``docs/guidance.md``).
-        Not in the paper.
+        first third 37/44 against 26/44 without it (38/44 and 29/44 before the resampling fix;
+        ``docs/guidance.md``). Not in the paper.
     full_layout_weight : float
         The layout's weight in the evidence of a *whole* recording (:meth:`classify`, and so the
         ``task`` and ``loglik`` of ``recognize classify``): CHMM sum plus this times the layout's
