@@ -76,7 +76,13 @@ class ForkSlot:
 
     def close(self) -> None:
         if self._pool is not None:
-            self._pool.shutdown(wait=False, cancel_futures=True)
+            # wait=True: with max_tasks_per_child, shutdown(wait=False) races the pool's manager
+            # thread, which replaces the exited worker while shutdown clears the process table
+            # (CPython gh-119592, "TypeError: object of type 'NoneType' has no len()" in
+            # _adjust_process_count; 2 of 15 runs of test_campaign's failure test here). A slot
+            # runs one run at a time and closes between runs, so there is nothing to wait for
+            # but that thread and an idle worker.
+            self._pool.shutdown(wait=True, cancel_futures=True)
             self._pool = None
 
 
