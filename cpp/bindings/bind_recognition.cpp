@@ -80,6 +80,14 @@ void bind_recognition(py::module_& m) {
       },
       py::arg("setpoints"), py::arg("position"),
       "Eqs. (12)-(14): (index, squared distance) of the setpoint (m, 3) closest to position.");
+
+  m.def(
+      "proportional_force",
+      [](const Eigen::Ref<const RowMatrixXd>& sp, const py::array_t<double, py::array::c_style | py::array::forcecast>& x,
+         double stiffness, double max_force) { return proportional_force(sp, vec3(x), stiffness, max_force); },
+      py::arg("setpoints"), py::arg("position"), py::arg("stiffness"), py::arg("max_force"),
+      "Proportional law of eqs. (12)-(14): (index of the closest setpoint, force K (s* - x) "
+      "saturated at max_force).");
 }
 
 }  // namespace skilltransfer::bindings

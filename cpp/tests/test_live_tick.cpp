@@ -146,3 +146,22 @@ TEST(LiveTick, ClosestSetpoint) {
   EXPECT_NEAR(d, 0.01 + 0.09, 1e-15);
   EXPECT_THROW(closest_setpoint(Eigen::MatrixXd(0, 3), Eigen::Vector3d::Zero()), InvalidInput);
 }
+
+TEST(LiveTick, ProportionalForce) {
+  Eigen::MatrixXd sp(3, 3);
+  sp << 0, 0, 0, 1, 0, 0, 2, 0, 0;
+  // Closest is (1, 0, 0); K (s* - x) = 10 (0.1, -0.2, 0) = (1, -2, 0), |F| = sqrt(5).
+  auto [i, f] = proportional_force(sp, Eigen::Vector3d(0.9, 0.2, 0), 10.0, 100.0);
+  EXPECT_EQ(i, 1);
+  EXPECT_NEAR(f[0], 1.0, 1e-12);
+  EXPECT_NEAR(f[1], -2.0, 1e-12);
+  EXPECT_EQ(f[2], 0.0);
+  // Saturated at 1 N: the same direction, unit length.
+  auto [j, g] = proportional_force(sp, Eigen::Vector3d(0.9, 0.2, 0), 10.0, 1.0);
+  EXPECT_EQ(j, 1);
+  EXPECT_NEAR(g.norm(), 1.0, 1e-12);
+  EXPECT_NEAR(g[0], 1.0 / std::sqrt(5.0), 1e-12);
+  EXPECT_NEAR(g[1], -2.0 / std::sqrt(5.0), 1e-12);
+  EXPECT_THROW(proportional_force(sp, Eigen::Vector3d(NAN, 0, 0), 10.0, 1.0), InvalidInput);
+  EXPECT_THROW(proportional_force(Eigen::MatrixXd(0, 3), Eigen::Vector3d::Zero(), 10.0, 1.0), InvalidInput);
+}

@@ -102,6 +102,29 @@ def test_proportional_guidance_per_tick_matches_batch_and_indexes_once():
     assert law.index_builds == 2
 
 
+def test_proportional_guidance_compiled_and_tree_paths_agree():
+    """Small sets take the one-call compiled law, large ones the k-d tree and the Python formula:
+    the same forces (saturated and not), and both reject a non-finite position."""
+    from skilltransfer_std.guidance.proportional import BRUTE_FORCE_MAX
+
+    rng = np.random.default_rng(11)
+    pts = rng.normal(0, 0.02, (BRUTE_FORCE_MAX + 1, 3))
+    small = SetpointSet(pts[:BRUTE_FORCE_MAX])
+    # The large set repeats the small one far away: same nearest setpoints, other index type.
+    large = SetpointSet(np.vstack([pts[:BRUTE_FORCE_MAX], [[10.0, 10.0, 10.0]]]))
+    compiled = REG.create("guidance", "proportional", stiffness_n_m=150.0, max_force_n=1.5)
+    tree = REG.create("guidance", "proportional", stiffness_n_m=150.0, max_force_n=1.5)
+    x = rng.normal(0, 0.03, (40, 3))
+    a = np.array([compiled.tick(0.0, xi, np.zeros(3), small) for xi in x])
+    b = np.array([tree.tick(0.0, xi, np.zeros(3), large) for xi in x])
+    assert compiled._tree is None and tree._tree is not None
+    np.testing.assert_allclose(a, b, rtol=0, atol=1e-15)
+    assert (np.linalg.norm(a, axis=1) > 1.5 - 1e-12).any() and (np.linalg.norm(a, axis=1) < 1.5).any()
+    for law, sp in ((compiled, small), (tree, large)):
+        with pytest.raises(InvalidInputError, match="finite"):
+            law.tick(0.0, np.array([np.nan, 0.0, 0.0]), np.zeros(3), sp)
+
+
 def test_example_arc_tasklet_recovers_circle():
     sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[2] / "plugins" / "examples" / "skilltransfer_example_arc"))
     try:

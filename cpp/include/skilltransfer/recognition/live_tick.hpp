@@ -102,4 +102,13 @@ using RowMatrixXd = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen:
 std::pair<int, double> closest_setpoint(const Eigen::Ref<const RowMatrixXd>& setpoints,
                                         const Eigen::Vector3d& x);
 
+/// Eqs. (12)-(14) with the proportional law, in one call per tick: the closest setpoint s* (as
+/// closest_setpoint) and F = stiffness (s* - x), scaled down to max_force when longer.
+/// One call instead of a search plus four numpy operations on a 3-vector: the Python law spent
+/// more on those than on the search. \throws InvalidInput as closest_setpoint, or when x is
+/// not finite.
+std::pair<int, Eigen::Vector3d> proportional_force(const Eigen::Ref<const RowMatrixXd>& setpoints,
+                                                   const Eigen::Vector3d& x, double stiffness,
+                                                   double max_force);
+
 }  // namespace skilltransfer::recognition

@@ -65,16 +65,19 @@ class ProportionalGuidance(GuidanceLaw):
 
     def tick(self, t_s: float, position: np.ndarray, velocity: np.ndarray,
              setpoints: SetpointSet) -> np.ndarray:
-        x = np.asarray(position, dtype=float)
+        x = position if type(position) is np.ndarray and position.dtype == np.float64 \
+            else np.asarray(position, dtype=float)
         if x.shape != (3,):
             raise InvalidInputError(f"position: expected shape (3,), got {x.shape}")
         tree = self._index(setpoints)
         if tree is None:
-            i = core_recognition().closest_setpoint(setpoints.positions, x)[0]  # rejects non-finite x
-        else:
-            if not np.isfinite(x).all():
-                raise InvalidInputError("position: expected finite numbers")
-            i = int(tree.query(x)[1])
+            # Search, force and saturation in one compiled call (the same operations as below):
+            # at a 1 kHz tick the numpy calls on a 3-vector cost more than the search.
+            return core_recognition().proportional_force(setpoints.positions, x, self.stiffness_n_m,
+                                                         self.max_force_n)[1]  # rejects non-finite x
+        if not np.isfinite(x).all():
+            raise InvalidInputError("position: expected finite numbers")
+        i = int(tree.query(x)[1])
         f = self.stiffness_n_m * (setpoints.positions[i] - x)
         mag = math.sqrt(float(f @ f))
         return f * (self.max_force_n / mag) if mag > self.max_force_n else f
