@@ -217,6 +217,7 @@ class TaskRecognizer:
         self.layout_pair = None if lay is None else lay[1]
         self._layout_stats = None if lay is None else lay[0]
         self._setpoint_sets: dict[tuple[str, int], object] = {}
+        self._primitives = {t.name: t.primitives for t in library}  # asked every guided tick
         self._held: dict[tuple[str, int, str], int | None] = {}
         self.reset()
 
@@ -317,8 +318,10 @@ class TaskRecognizer:
         if self._inter:
             raw = {a: np.asarray(x, dtype=float) for a, x in positions.items()}
         for arm, x in positions.items():
-            self._arm(arm)
-            x = np.asarray(x, dtype=float)
+            if arm not in self._seg:
+                self._arm(arm)
+            if type(x) is not np.ndarray or x.dtype != np.float64:  # (asarray costs ~1 us a call)
+                x = np.asarray(x, dtype=float)
             if self._trial:
                 x = x - self._origin.setdefault(arm, x.copy())
             self._n[arm] += 1
@@ -384,7 +387,7 @@ class TaskRecognizer:
     def _force(self, arm: str, t_s: float, x: np.ndarray) -> np.ndarray:
         if self.state is not RecognitionState.GUIDANCE or self.guidance is None:
             return np.zeros(3)
-        prims = self.library[self.task].primitives
+        prims = self._primitives[self.task]
         i = self.primitive
         if self._hold_on is not None and self._hold_on[0] == arm:
             # Held until the next movement is under way: a run that travels the minimum path
