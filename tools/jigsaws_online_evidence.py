@@ -11,7 +11,8 @@ Variants (docs/guidance.md, "Online identification: ..."):
 
 ``baseline``
     The recognizer's rule: per task, the best primitive of the movement's arm plus the log of
-    its share. Must reproduce the full nested run (43 / 29 / 29 / ceiling 31 of 44).
+    its share, the CHMM evidence alone (43 full, 29 identified, 26 within the first third,
+    ceiling 32 of 44 since the resampling fix; 43 / 29 / 29 / 31 before).
 ``time_prior``
     The primitive's share replaced by P(primitive | time into the trial): a Gaussian kernel
     (bandwidth ``h`` seconds, chosen on the inner folds or fixed) over the start times of the
@@ -28,6 +29,14 @@ Variants (docs/guidance.md, "Online identification: ..."):
     each movement's end: the proxy that led to the recognizer's layout evidence
     (``recognition/_layout.py``); features the mean ("mean") or the mean and spread
     ("mean+std") of the tool vector, ``w`` and the feature set fixed or chosen on the inner folds.
+``frame``
+    The ``layout`` evidence plus ``wf`` times the running mean, over the samples so far, of a
+    per-sample classifier's log-posterior (scikit-learn's gradient-boosted trees, trained on
+    every third sample of the training surgeons' trials): each sample described by what a live
+    stream gives without the set-up's pose -- each tool's speed (from its positions, over five
+    samples), its gripper angle, and the left-minus-right tool vector. Many more training
+    samples than the trial-level discriminant has, and non-linear; ``w`` and ``wf`` chosen on
+    the inner folds.
 ``lda``
     Not a CHMM: linear discriminant analysis (equal priors) of the mean left-minus-right tool
     vector over the first ``T`` seconds, trained on the training surgeons' trials at the same
@@ -39,7 +48,9 @@ third and the ceiling (right task leading at a third of the trial), of 44.
 
     .venv/bin/python tools/jigsaws_online_evidence.py JIGSAWS_DIR [--cache scores.json]
 
-About 11 min of CPU for the cache on a 2-core Xeon-class machine, then seconds per variant.
+About 11 min of CPU for the cache on a 2-core Xeon-class machine (8 min of wall time with
+``--workers 2``), then seconds per variant; the ``frame`` rows fit 15 tree ensembles first
+(about 4 min).
 """
 
 from __future__ import annotations
@@ -265,6 +276,66 @@ class LayoutProxy:
         return out
 
 
+def _sample_features(d) -> np.ndarray:
+    """Per sample: each tool's speed (positions five samples apart), its gripper angle, and the
+    left-minus-right tool vector (7 columns; what a live stream gives, invariant to a set-up
+    translation)."""
+    cols = []
+    for arm in ("left", "right"):
+        rec = d[arm]
+        p, t = np.asarray(rec.position, float), np.asarray(rec.time, float)
+        k = min(5, len(p) - 1)
+        v = np.zeros(len(p))
+        if k > 0:
+            v[k:] = np.linalg.norm(p[k:] - p[:-k], axis=1) / (t[k:] - t[:-k])
+            v[:k] = v[k] if len(p) > k else 0.0
+        g = np.asarray(rec.gripper_angle, float)
+        cols += [v, g if rec.gripper_time is None else np.interp(t, rec.gripper_time, g)]
+    rel = np.asarray(d["left"].position, float) - np.asarray(d["right"].position, float)
+    return np.column_stack(cols + [rel])
+
+
+class FrameProxy:
+    """Evidence of the ``frame`` variant: per training set, gradient-boosted trees over the
+    per-sample features; per trial, the running mean of their log-posteriors (cached)."""
+
+    def __init__(self, demos: dict, layout: LayoutProxy) -> None:
+        self.demos, self.layout = demos, layout
+        self.tasks = sorted({t for t, _, _ in demos})
+        self._feat = {n: _sample_features(d) for (_, _, n), d in demos.items()}
+        self._mean: dict = {}
+
+    def _running_mean(self, name: str, train) -> np.ndarray:
+        key = (tuple(train), name)
+        if key not in self._mean:
+            from sklearn.ensemble import HistGradientBoostingClassifier
+
+            X = np.vstack([self._feat[n][::3] for (_, s, n) in self.demos if s in train])
+            y = np.concatenate([[t] * len(self._feat[n][::3]) for (t, s, n) in self.demos if s in train])
+            clf = HistGradientBoostingClassifier(max_iter=100, learning_rate=0.1, max_leaf_nodes=15,
+                                                 early_stopping=False, random_state=0).fit(X, y)
+            assert list(clf.classes_) == self.tasks
+            for (_, s, n) in self.demos:
+                if s not in train:
+                    lp = np.log(np.clip(clf.predict_proba(self._feat[n]), 1e-6, 1.0))
+                    self._mean[(tuple(train), n)] = np.cumsum(lp, axis=0) / np.arange(1, len(lp) + 1)[:, None]
+        return self._mean[key]
+
+    def evidence(self, res, name, train, setting):
+        w, wf = setting
+        d = self.layout.by_name[name]
+        t = np.asarray(d["left"].time, float) - float(d["left"].time[0])
+        fm = self._running_mean(name, train)
+        out, prev = [], dict.fromkeys(self.tasks, 0.0)
+        for te, e in evidence_baseline(res, name, train, None):
+            lp = self.layout._posterior("mean+std", name, te, train)
+            i = max(int(np.searchsorted(t, te, side="right")) - 1, 0)
+            cur = {x: w * lp[x] + wf * fm[i][j] for j, x in enumerate(self.tasks)}
+            out.append((te, e, {x: cur[x] - prev[x] for x in self.tasks}))  # unclipped, as the recognizer's layout
+            prev = cur
+        return out
+
+
 def lda_at(demos: dict, t_s: float) -> int:
     """Trials of held-out surgeons classified right by LDA on the mean tool vector over [0, t_s]."""
     from sklearn.discriminant_analysis import LinearDiscriminantAnalysis
@@ -306,6 +377,11 @@ def main() -> None:
     rows += [(f"layout {k} w={w:g}", lay.evidence, [(k, w)]) for k in ("mean", "mean+std") for w in (0.5, 1, 2, 5)]
     rows += [("layout, set and w chosen on inner folds", lay.evidence,
               [(k, w) for k in ("mean", "mean+std") for w in (0.5, 1, 2, 5)])]
+    frm = FrameProxy(demos, lay)
+    rows += [(f"frame wf={wf:g}, layout w chosen", frm.evidence, [(w, wf) for w in (0.0, 0.5, 1, 2, 5)])
+             for wf in (1.0, 2.0, 5.0)]
+    rows += [("frame, wf and w chosen on inner folds", frm.evidence,
+              [(w, wf) for w in (0.0, 0.5, 1, 2, 5) for wf in (0.0, 0.5, 1, 2, 5, 10)])]
     print(f"{'variant':38s} full  identified  first third  ceiling at 1/3   (of 44)")
     for label, fn, settings in rows:
         r = nested(cache, fn, settings)

@@ -56,8 +56,10 @@ class ChmmRecognizer(Recognizer):
         Velocity segmentation.
     evidence_margin : float
         Online, clustered tasks: log-score lead that identifies a task. The default, 1, is what
-        the nested leave-one-surgeon-out selection on JIGSAWS surgeons B-F chose in three of
-        five folds with the layout evidence (2 in the other two; ``docs/guidance.md``).
+        the inner selection chooses when all five JIGSAWS dev surgeons (B-F) are the training
+        set, as in ``recognize train`` on the dev split; with the layout weight 2 and no clip
+        also chosen there (``docs/guidance.md``, Step 5). The nested folds, on four surgeons
+        each, chose 2-4.
     evidence_clip : float or None
         Bound on one movement's evidence against a task [nats per point], whole trials and
         online alike (:func:`~skilltransfer.recognition.clipped_evidence`); ``None`` sums the
