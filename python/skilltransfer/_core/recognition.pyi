@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['OnlineResampler', 'WindowedForward', 'closest_setpoint', 'exit_parameter']
+__all__: list[str] = ['OnlineResampler', 'WindowedForward', 'closest_setpoint', 'exit_parameter', 'proportional_force']
 class OnlineResampler:
     """
     Algorithm 1 sample by sample (twin of recognition.OnlineResampler).
@@ -64,4 +64,8 @@ def closest_setpoint(setpoints: typing.Annotated[numpy.typing.NDArray[numpy.floa
 def exit_parameter(c: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], a: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], b: typing.Annotated[numpy.typing.ArrayLike, numpy.float64, "[3, 1]"], r2: typing.SupportsFloat | typing.SupportsIndex) -> float:
     """
     Largest s in [0, 1] with |a + s (b - a) - c|^2 = r2, or -1 (ray-sphere intersection).
+    """
+def proportional_force(setpoints: typing.Annotated[numpy.typing.NDArray[numpy.float64], "[m, n]", "flags.c_contiguous"], position: typing.Annotated[numpy.typing.ArrayLike, numpy.float64], stiffness: typing.SupportsFloat | typing.SupportsIndex, max_force: typing.SupportsFloat | typing.SupportsIndex) -> tuple[int, typing.Annotated[numpy.typing.NDArray[numpy.float64], "[3, 1]"]]:
+    """
+    Proportional law of eqs. (12)-(14): (index of the closest setpoint, force K (s* - x) saturated at max_force).
     """
