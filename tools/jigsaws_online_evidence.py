@@ -64,7 +64,7 @@ import pathlib
 import numpy as np
 from scipy.special import logsumexp
 
-from skilltransfer.pipelines.recognition_loso import _load, _train, decide, leader_at, select_decision
+from skilltransfer.pipelines.recognition_loso import LAYOUT_GRID, _load, _train, decide, leader_at, select_decision
 from skilltransfer.recognition import movement_segments
 from skilltransfer.recognition._resample import resample_to_count
 
@@ -378,10 +378,10 @@ def main() -> None:
     rows += [("layout, set and w chosen on inner folds", lay.evidence,
               [(k, w) for k in ("mean", "mean+std") for w in (0.5, 1, 2, 5)])]
     frm = FrameProxy(demos, lay)
-    rows += [(f"frame wf={wf:g}, layout w chosen", frm.evidence, [(w, wf) for w in (0.0, 0.5, 1, 2, 5)])
+    rows += [(f"frame wf={wf:g}, layout w chosen", frm.evidence, [(w, wf) for w in LAYOUT_GRID])
              for wf in (1.0, 2.0, 5.0)]
     rows += [("frame, wf and w chosen on inner folds", frm.evidence,
-              [(w, wf) for w in (0.0, 0.5, 1, 2, 5) for wf in (0.0, 0.5, 1, 2, 5, 10)])]
+              [(w, wf) for w in LAYOUT_GRID for wf in (0.0, 0.5, 1, 2, 5, 10)])]
     print(f"{'variant':38s} full  identified  first third  ceiling at 1/3   (of 44)")
     for label, fn, settings in rows:
         r = nested(cache, fn, settings)
